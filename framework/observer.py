@@ -1,0 +1,98 @@
+"""The observer hook that watches a run.
+
+Users subclass :class:`Observer` and implement :meth:`Observer.on_sample`; the
+engine calls it with a read-only :class:`~framework.snapshot.Snapshot` at every
+sampling interval (in strain). ``on_start`` and ``on_end`` are optional.
+
+Examples
+--------
+>>> class MeanOverlap(Observer):
+...     def on_start(self, sim):
+...         self.values = []
+...     def on_sample(self, snapshot):
+...         self.values.append(float(snapshot.contacts.overlap.mean(initial=0.0)))
+>>> MeanOverlap(every=0.05).every
+0.05
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from framework.snapshot import Snapshot
+
+if TYPE_CHECKING:
+    from framework.simulation import Simulation
+
+
+@dataclass
+class RunSummary:
+    """What a finished (or failed) run hands to ``on_end``.
+
+    Attributes
+    ----------
+    steps : int
+        Steps taken in this call of ``run``.
+    strain, time : float
+        Strain and time at the end.
+    wall_seconds : float
+        Wall-clock duration of the call [s].
+    status : str
+        ``"completed"``, ``"interrupted"`` or ``"failed"``.
+    error : str or None
+        The error message when the run failed.
+    extra : dict
+        Free-form results, filled by observers' ``on_end``.
+    """
+
+    steps: int
+    strain: float
+    time: float
+    wall_seconds: float
+    status: str = "completed"
+    error: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Observer:
+    """Base class of everything that watches a run.
+
+    Parameters
+    ----------
+    every : float
+        Sampling interval in strain (default 0.1, the seed's). The engine
+        shortens the step before a sample so samples land exactly on
+        multiples of ``every``.
+    at_start : bool
+        Also sample the initial state (strain 0) before the first step.
+
+    Notes
+    -----
+    Observers are called in order of :attr:`priority` (lower first), then in
+    the order they were attached: analysis observers (priority 0) run before
+    loggers (priority 10), so a logger can read what an analysis published.
+    """
+
+    priority: int = 0
+    name: str = "observer"
+
+    def __init__(self, every: float = 0.1, at_start: bool = False) -> None:
+        if not every > 0:
+            raise ValueError(f"observer sampling interval 'every' must be > 0, got {every}")
+        self.every = float(every)
+        self.at_start = bool(at_start)
+
+    def on_start(self, sim: Simulation) -> None:
+        """Call once before the first step of a ``run`` (open files, read constants)."""
+
+    def on_sample(self, snapshot: Snapshot) -> None:
+        """Look at one sample; the snapshot is read-only."""
+        raise NotImplementedError(f"{type(self).__name__} must implement on_sample(snapshot)")
+
+    def on_end(self, summary: RunSummary) -> None:
+        """Call once when ``run`` returns, also after an error (flush, close)."""
+
+    def publish(self, snapshot: Snapshot, key: str, value: Any) -> None:
+        """Share ``value`` with the observers that come after this one in the same sample."""
+        snapshot.results[key] = value
