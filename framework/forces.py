@@ -1,0 +1,147 @@
+"""The interface between the engine and the force models (DESIGN.md "Force models").
+
+One :class:`Evaluation` is built per velocity evaluation. Each model adds what
+it contributes to it:
+
+- resistance: the Stokes drag diagonal (:attr:`Evaluation.drag`) and 6x6 pair
+  blocks of R_FU (:meth:`Evaluation.add_pair_blocks`);
+- forcing sources (:meth:`Evaluation.add_source`): a generalised force
+  (N, 3) = (F_x, F_y, T_z) per particle, the stress the source produces
+  directly, and whether it is proportional to the shear rate (given per unit
+  rate) or independent of it;
+- the stress induced by a non-affine velocity field through its own pair
+  resistance (:meth:`ForceModel.induced_stress`): lubrication stresslets
+  R_SU·V, dashpot forces x F.
+
+The engine solves ``R_FU V_s = F_s`` for every source s with one
+factorisation; the stress of a source is its direct stress plus what its
+velocity induces in every model (the seed's decomposition
+sigma_C = V^-1 [X F_C - R_SU R_FU^-1 F_C], PHYSICS.md §5.2). Stresses here are
+sums over pairs (force x length, code units); the engine divides by the stress
+volume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from framework.neighbours import Pairs
+
+if TYPE_CHECKING:
+    from framework.state import State
+
+
+@dataclass
+class Source:
+    """One forcing source of the linear system.
+
+    Attributes
+    ----------
+    force : (N, 3) float
+        Generalised force (F_x, F_y, T_z) [F0, F0 a]; per unit shear rate when
+        ``rate_proportional``.
+    direct_stress : (2, 2) float
+        Stress sum the source produces directly [F0 a] (per unit rate when
+        ``rate_proportional``).
+    rate_proportional : bool
+        True for sources proportional to the shear rate (strain forcing,
+        affine dashpot forcing), False for rate-independent ones (springs).
+    """
+
+    force: np.ndarray
+    direct_stress: np.ndarray
+    rate_proportional: bool
+
+
+@dataclass
+class Evaluation:
+    """Everything the models contribute at one configuration.
+
+    Attributes
+    ----------
+    state : State
+        The state being evaluated (read-only for models).
+    pairs : Pairs
+        The pair table of this configuration.
+    drag : (N, 3) float
+        Diagonal of R_FU [6 pi eta0 a^p]; starts at zero.
+    pair_index : list of (K,) int arrays
+        For each pair-block contribution, the rows of ``pairs`` it acts on.
+    pair_blocks : list of (K, 6, 6) float arrays
+        The 6x6 blocks (unknowns v_x,i, v_y,i, w_i, v_x,j, v_y,j, w_j).
+    sources : dict[str, Source]
+        Forcing sources by stress-part name.
+    products : dict[str, object]
+        Per-evaluation results a model keeps for later calls in the same
+        evaluation (``induced_stress``, snapshots), keyed by model name.
+    """
+
+    state: State
+    pairs: Pairs
+    drag: np.ndarray = field(init=False)
+    pair_index: list[np.ndarray] = field(default_factory=list)
+    pair_blocks: list[np.ndarray] = field(default_factory=list)
+    sources: dict[str, Source] = field(default_factory=dict)
+    products: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.drag = np.zeros((self.state.n_particles, 3))
+
+    def add_pair_blocks(self, pair_index: np.ndarray, blocks: np.ndarray) -> None:
+        """Add 6x6 pair blocks of R_FU for the pairs ``pairs[pair_index]``."""
+        if len(pair_index):
+            self.pair_index.append(np.asarray(pair_index, dtype=np.int64))
+            self.pair_blocks.append(np.ascontiguousarray(blocks, dtype=np.float64))
+
+    def add_source(self, name: str, source: Source) -> None:
+        """Register a forcing source under the stress-part ``name``."""
+        if name in self.sources:
+            raise ValueError(f"two force models both provide the stress part {name!r}")
+        self.sources[name] = source
+
+    @property
+    def has_pair_resistance(self) -> bool:
+        """Whether any pair block was added (the system is not diagonal)."""
+        return bool(self.pair_index)
+
+
+class ForceModel:
+    """Base class of the swappable force models in :mod:`models`.
+
+    Subclasses set :attr:`name` and override :meth:`contribute`, and
+    :meth:`induced_stress` when they add pair resistance.
+
+    Attributes
+    ----------
+    name : str
+        Unique name; also the key of the stress part the model provides.
+    reduced_gap_range : float
+        Largest reduced gap ``xi`` of the pairs the model acts on (0: contacts).
+    adds_pair_resistance : bool
+        Whether the model can add pair blocks to R_FU (decides whether the
+        neighbour search keeps a skin for the sparse pattern).
+    """
+
+    name: str = "force_model"
+    reduced_gap_range: float = 0.0
+    adds_pair_resistance: bool = False
+
+    def contribute(self, evaluation: Evaluation) -> None:
+        """Add this model's resistance and forcing sources to ``evaluation``."""
+        raise NotImplementedError
+
+    def induced_stress(self, evaluation: Evaluation, velocity: np.ndarray) -> np.ndarray:
+        """Stress sum [F0 a] induced by the non-affine generalised velocity ``velocity``.
+
+        Parameters
+        ----------
+        evaluation : Evaluation
+            The evaluation this model contributed to.
+        velocity : (N, 3) float
+            Non-affine (v_x, v_y, w_z) [a gd0, gd0] (per unit rate for
+            rate-proportional sources).
+        """
+        return np.zeros((2, 2))

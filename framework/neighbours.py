@@ -1,0 +1,274 @@
+"""Pair search in a Lees–Edwards box (PHYSICS.md §7, "Cell lists").
+
+:func:`find_pairs` returns one :class:`Pairs` table per evaluation; every model
+reads the same table, so pairs are found once per step, not once per model.
+A pair (i, j), ``i < j``, is listed when its reduced gap
+``xi = 2 |r| / (a_i + a_j) - 2`` is at most ``max_reduced_gap``; ``r`` is the
+minimal Lees–Edwards image. Pairs are sorted by their key ``i * N + j``, so the
+table does not depend on how cells are laid out.
+
+The cell list uses square-ish cells at least as wide as the largest
+interaction range. Cells in the top (bottom) row also scan the bottom (top) row
+shifted by the shear offset: four cells, because the offset is not a multiple of
+the cell width. With fewer than 4 cells along x or 3 along y the search falls
+back to the exact all-pairs loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from framework.box import LeesEdwardsBox, minimal_image_pair
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """Pairs within range at one configuration (all arrays have length M).
+
+    Attributes
+    ----------
+    i, j : int64
+        Particle indices, ``i < j``.
+    keys : int64
+        ``i * N + j``, sorted ascending (the canonical pair key).
+    separation : (M, 2) float
+        ``r = x_j - x_i`` at the minimal image [a].
+    distance : float
+        ``|r|`` [a].
+    normal : (M, 2) float
+        ``n = r / |r|``, from i to j.
+    gap : float
+        Surface gap ``h = |r| - a_i - a_j`` [a]; negative in overlap.
+    reduced_gap : float
+        ``xi = h / a_bar`` with ``a_bar = (a_i + a_j) / 2``.
+    image : int64
+        Lees–Edwards image index of j (PHYSICS.md §7).
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    keys: np.ndarray
+    separation: np.ndarray
+    distance: np.ndarray
+    normal: np.ndarray
+    gap: np.ndarray
+    reduced_gap: np.ndarray
+    image: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+    def subset(self, mask: np.ndarray) -> Pairs:
+        """Return the pairs selected by a boolean mask or an index array."""
+        return Pairs(
+            self.i[mask],
+            self.j[mask],
+            self.keys[mask],
+            self.separation[mask],
+            self.distance[mask],
+            self.normal[mask],
+            self.gap[mask],
+            self.reduced_gap[mask],
+            self.image[mask],
+        )
+
+
+@njit(cache=True, inline="always")
+def _consider(i, j, positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k, count):
+    rx, ry, k = minimal_image_pair(
+        positions[j, 0] - positions[i, 0], positions[j, 1] - positions[i, 1], lx, ly, offset
+    )
+    reach = (radii[i] + radii[j]) * scale
+    if rx * rx + ry * ry <= reach * reach:
+        if count < out_i.shape[0]:
+            out_i[count] = i
+            out_j[count] = j
+            out_r[count, 0] = rx
+            out_r[count, 1] = ry
+            out_k[count] = k
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def _all_pairs(positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k):
+    n = positions.shape[0]
+    count = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            count = _consider(
+                i, j, positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k, count
+            )
+    return count
+
+
+@njit(cache=True)
+def _cell_pairs(positions, radii, lx, ly, offset, scale, ncx, ncy, out_i, out_j, out_r, out_k):
+    n = positions.shape[0]
+    wx = lx / ncx
+    wy = ly / ncy
+    ncell = ncx * ncy
+    cell_of = np.empty(n, dtype=np.int64)
+    counts = np.zeros(ncell + 1, dtype=np.int64)
+    for p in range(n):
+        cx = min(int(positions[p, 0] / wx), ncx - 1)
+        cy = min(int(positions[p, 1] / wy), ncy - 1)
+        c = cy * ncx + cx
+        cell_of[p] = c
+        counts[c + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    members = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        c = cell_of[p]
+        members[fill[c]] = p
+        fill[c] += 1
+
+    neighbour_cells = np.empty(10, dtype=np.int64)
+    count = 0
+    for cy in range(ncy):
+        for cx in range(ncx):
+            # the 3x3 (or 3 + 3 + 4 across the sheared boundary) neighbourhood
+            m = 0
+            for dy in (-1, 0, 1):
+                ny = cy + dy
+                if 0 <= ny < ncy:
+                    for dx in (-1, 0, 1):
+                        neighbour_cells[m] = ny * ncx + (cx + dx) % ncx
+                        m += 1
+                else:
+                    # image above is shifted by +offset, image below by -offset
+                    shift = offset if ny == ncy else -offset
+                    ny = 0 if ny == ncy else ncy - 1
+                    first = int(np.floor(((cx - 1) * wx - shift) / wx))
+                    for dx in range(4):
+                        neighbour_cells[m] = ny * ncx + (first + dx) % ncx
+                        m += 1
+            c = cy * ncx + cx
+            for a in range(start[c], start[c + 1]):
+                i = members[a]
+                for q in range(m):
+                    cn = neighbour_cells[q]
+                    for b in range(start[cn], start[cn + 1]):
+                        j = members[b]
+                        if j > i:
+                            count = _consider(
+                                i,
+                                j,
+                                positions,
+                                radii,
+                                lx,
+                                ly,
+                                offset,
+                                scale,
+                                out_i,
+                                out_j,
+                                out_r,
+                                out_k,
+                                count,
+                            )
+    return count
+
+
+def _cell_grid(box: LeesEdwardsBox, reach: float) -> tuple[int, int]:
+    ncx = int(box.lx // reach) if reach > 0 else 0
+    ncy = int(box.ly // reach) if reach > 0 else 0
+    return ncx, ncy
+
+
+def find_pairs(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    box: LeesEdwardsBox,
+    max_reduced_gap: float,
+    capacity_hint: int = 0,
+) -> Pairs:
+    """Find every pair whose reduced gap is at most ``max_reduced_gap``.
+
+    Parameters
+    ----------
+    positions : (N, 2) float array
+        Centres [a], inside the box.
+    radii : (N,) float array
+        Radii [a].
+    box : LeesEdwardsBox
+        The sheared periodic box.
+    max_reduced_gap : float
+        Largest reduced gap ``xi`` kept (0 keeps contacts only).
+    capacity_hint : int
+        Expected number of pairs (sizes the first buffer; it grows if needed).
+
+    Returns
+    -------
+    Pairs
+        The pair table, sorted by key.
+    """
+    n = len(radii)
+    scale = 1.0 + 0.5 * max_reduced_gap
+    reach = 2.0 * float(radii.max()) * scale
+    if reach > 0.5 * min(box.lx, box.ly):
+        raise ValueError(
+            f"the box ({box.lx:.4g} x {box.ly:.4g} a) is too small for an interaction range of "
+            f"{reach:.4g} a: each side must exceed twice the range; use more particles"
+        )
+    ncx, ncy = _cell_grid(box, reach)
+    capacity = max(capacity_hint, 4 * n, 16)
+    while True:
+        out_i = np.empty(capacity, dtype=np.int64)
+        out_j = np.empty(capacity, dtype=np.int64)
+        out_r = np.empty((capacity, 2), dtype=np.float64)
+        out_k = np.empty(capacity, dtype=np.int64)
+        if ncx >= 4 and ncy >= 3:
+            count = _cell_pairs(
+                positions, radii, box.lx, box.ly, box.offset, scale, ncx, ncy,
+                out_i, out_j, out_r, out_k,
+            )  # fmt: skip
+        else:
+            count = _all_pairs(
+                positions, radii, box.lx, box.ly, box.offset, scale, out_i, out_j, out_r, out_k
+            )
+        if count <= capacity:
+            break
+        capacity = 2 * count
+    keys = out_i[:count] * n + out_j[:count]
+    order = np.argsort(keys, kind="stable")
+    return make_pairs(
+        out_i[:count][order], out_j[:count][order], out_r[:count][order],
+        out_k[:count][order], radii,
+    )  # fmt: skip
+
+
+def make_pairs(
+    i: np.ndarray, j: np.ndarray, separation: np.ndarray, image: np.ndarray, radii: np.ndarray
+) -> Pairs:
+    """Build a :class:`Pairs` table from pair indices and minimal-image separations.
+
+    Parameters
+    ----------
+    i, j : (M,) int arrays
+        Pair indices with ``i < j``, sorted by ``i * N + j``.
+    separation : (M, 2) float array
+        ``r = x_j - x_i`` [a].
+    image : (M,) int array
+        Lees–Edwards image index of j.
+    radii : (N,) float array
+        Radii [a].
+    """
+    distance = np.sqrt(np.einsum("ij,ij->i", separation, separation))
+    normal = separation / distance[:, None]
+    contact_distance = radii[i] + radii[j]
+    gap = distance - contact_distance
+    return Pairs(
+        i=i,
+        j=j,
+        keys=i * len(radii) + j,
+        separation=separation,
+        distance=distance,
+        normal=normal,
+        gap=gap,
+        reduced_gap=2.0 * gap / contact_distance,
+        image=image,
+    )

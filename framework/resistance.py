@@ -1,0 +1,265 @@
+"""Assembly and solution of the resistance system ``R_FU V = F`` (PHYSICS.md §5.1).
+
+Three unknowns per particle, ordered (v_x, v_y, w_z). R_FU is the Stokes-drag
+diagonal plus 6x6 pair blocks (lubrication, contact dashpots). Without pair
+blocks the system is diagonal and is solved by division: no sparse matrix is
+ever built (the counters below make that testable).
+
+With pair blocks the matrix is assembled straight into a fixed CSR pattern by
+a numba kernel. The pattern is built from a *candidate* pair table (all pairs
+within the interaction range plus a skin), and reused — including the symbolic
+factorisation where the backend allows it — for as long as every pair that
+carries a block is in it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numba import njit
+
+from framework.errors import SolverError
+
+
+@dataclass
+class SolverCounters:
+    """How often each kind of work was done (for tests and benchmarks)."""
+
+    diagonal_solves: int = 0
+    sparse_assemblies: int = 0
+    factorizations: int = 0
+    pattern_builds: int = 0
+    symbolic_analyses: int = 0
+
+
+@dataclass(frozen=True)
+class SparsePattern:
+    """Block-CSR sparsity pattern of R_FU expressed in scalar CSR form.
+
+    Attributes
+    ----------
+    keys : (P,) int64
+        Sorted keys ``i * N + j`` of the pairs in the pattern.
+    indptr, indices : int arrays
+        Scalar CSR structure of the full symmetric 3N x 3N matrix.
+    diagonal_base, diagonal_stride : (N,) int64
+        Data offset of entry (0, 0) of particle p's diagonal block and the
+        distance between its rows.
+    upper_base, lower_base, upper_stride, lower_stride : (P,) int64
+        The same for the (i, j) and (j, i) blocks of each pattern pair.
+    """
+
+    keys: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    diagonal_base: np.ndarray
+    diagonal_stride: np.ndarray
+    upper_base: np.ndarray
+    upper_stride: np.ndarray
+    lower_base: np.ndarray
+    lower_stride: np.ndarray
+
+    @property
+    def nnz(self) -> int:
+        """Number of stored scalar entries."""
+        return len(self.indices)
+
+
+def build_pattern(n_particles: int, i: np.ndarray, j: np.ndarray) -> SparsePattern:
+    """Build the pattern of R_FU for the candidate pairs ``(i, j)``, ``i < j``, sorted by key.
+
+    Parameters
+    ----------
+    n_particles : int
+        N (the matrix is 3N x 3N).
+    i, j : (P,) int arrays
+        Candidate pairs, sorted by ``i * N + j``.
+    """
+    n = n_particles
+    p_count = len(i)
+    rows = np.concatenate([np.arange(n), i, j])
+    cols = np.concatenate([np.arange(n), j, i])
+    block_keys = rows * n + cols
+    order = np.argsort(block_keys, kind="stable")
+    sorted_rows = rows[order]
+    sorted_cols = cols[order]
+    blocks_per_row = np.bincount(sorted_rows, minlength=n)
+    block_ptr = np.concatenate([[0], np.cumsum(blocks_per_row)])
+    local = np.arange(len(order)) - block_ptr[sorted_rows]
+    # data offset of entry (0, 0) of each block and its row stride in scalar CSR
+    base_sorted = 9 * block_ptr[sorted_rows] + 3 * local
+    stride_sorted = 3 * blocks_per_row[sorted_rows]
+    base = np.empty_like(base_sorted)
+    stride = np.empty_like(stride_sorted)
+    base[order] = base_sorted
+    stride[order] = stride_sorted
+    # scalar CSR: row 3p + a holds, for each block column q, columns 3q..3q+2
+    row_lengths = np.repeat(3 * blocks_per_row, 3)
+    indptr = np.concatenate([[0], np.cumsum(row_lengths)]).astype(np.int64)
+    offsets = np.arange(3)
+    entry = (
+        base_sorted[:, None, None]
+        + offsets[None, :, None] * stride_sorted[:, None, None]
+        + offsets[None, None, :]
+    )
+    indices = np.empty(9 * len(order), dtype=np.int32)
+    indices[entry.ravel()] = (3 * sorted_cols[:, None, None] + offsets[None, None, :]).repeat(
+        3, axis=1
+    ).ravel()
+    return SparsePattern(
+        keys=i * n + j,
+        indptr=indptr,
+        indices=indices,
+        diagonal_base=base[:n],
+        diagonal_stride=stride[:n],
+        upper_base=base[n : n + p_count],
+        upper_stride=stride[n : n + p_count],
+        lower_base=base[n + p_count :],
+        lower_stride=stride[n + p_count :],
+    )
+
+
+@njit(cache=True)
+def _assemble(
+    data,
+    drag,
+    diagonal_base,
+    diagonal_stride,
+    pattern_pair,
+    i,
+    j,
+    blocks,
+    upper_base,
+    upper_stride,
+    lower_base,
+    lower_stride,
+):
+    for p in range(drag.shape[0]):
+        for a in range(3):
+            data[diagonal_base[p] + a * diagonal_stride[p] + a] += drag[p, a]
+    for c in range(len(pattern_pair)):
+        q = pattern_pair[c]
+        pi, pj = i[c], j[c]
+        for a in range(3):
+            for b in range(3):
+                data[diagonal_base[pi] + a * diagonal_stride[pi] + b] += blocks[c, a, b]
+                data[upper_base[q] + a * upper_stride[q] + b] += blocks[c, a, 3 + b]
+                data[lower_base[q] + a * lower_stride[q] + b] += blocks[c, 3 + a, b]
+                data[diagonal_base[pj] + a * diagonal_stride[pj] + b] += blocks[c, 3 + a, 3 + b]
+
+
+class ResistanceSolver:
+    """Solve ``R_FU V = F`` for several right-hand sides with one factorisation.
+
+    Parameters
+    ----------
+    n_particles : int
+        N.
+    backend : {"superlu"}
+        Sparse factorisation backend (SuperLU tuned for SPD input:
+        MMD_AT_PLUS_A ordering, symmetric mode, no pivoting threshold).
+
+    Attributes
+    ----------
+    counters : SolverCounters
+        Work done so far.
+    """
+
+    def __init__(self, n_particles: int, backend: str = "superlu") -> None:
+        if backend != "superlu":
+            raise ValueError(f"unknown solver backend {backend!r}; available: 'superlu'")
+        self.n_particles = n_particles
+        self.backend = backend
+        self.counters = SolverCounters()
+        self.pattern: SparsePattern | None = None
+
+    def solve(
+        self,
+        drag: np.ndarray,
+        pair_index: list[np.ndarray],
+        pair_blocks: list[np.ndarray],
+        candidate_i: np.ndarray,
+        candidate_j: np.ndarray,
+        rhs: np.ndarray,
+    ) -> np.ndarray:
+        """Solve for every right-hand side.
+
+        Parameters
+        ----------
+        drag : (N, 3) float
+            Diagonal resistance [6 pi eta0 a^p]; must be positive.
+        pair_index : list of (K,) int arrays
+            Rows of the candidate table that carry blocks.
+        pair_blocks : list of (K, 6, 6) float arrays
+            The blocks.
+        candidate_i, candidate_j : (P,) int arrays
+            Candidate pairs (sorted by key) from which a new pattern is built.
+        rhs : (N, 3, S) float
+            Right-hand sides (generalised forces).
+
+        Returns
+        -------
+        (N, 3, S) float
+            Non-affine generalised velocities.
+        """
+        if not pair_index:
+            self.counters.diagonal_solves += 1
+            return rhs / drag[:, :, None]
+        n = self.n_particles
+        index = np.concatenate(pair_index)
+        blocks = np.concatenate(pair_blocks)
+        keys = candidate_i[index] * n + candidate_j[index]
+        if not self._pattern_covers(keys):
+            self.pattern = build_pattern(n, candidate_i, candidate_j)
+            self.counters.pattern_builds += 1
+        pattern = self.pattern
+        assert pattern is not None
+        pattern_pair = np.searchsorted(pattern.keys, keys)
+        data = np.zeros(pattern.nnz)
+        _assemble(
+            data,
+            drag,
+            pattern.diagonal_base,
+            pattern.diagonal_stride,
+            pattern_pair,
+            candidate_i[index],
+            candidate_j[index],
+            blocks,
+            pattern.upper_base,
+            pattern.upper_stride,
+            pattern.lower_base,
+            pattern.lower_stride,
+        )
+        self.counters.sparse_assemblies += 1
+        # the matrix is symmetric, so its CSR arrays are also its CSC arrays
+        matrix = sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=(3 * n, 3 * n))
+        try:
+            factor = spla.splu(
+                matrix,
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError as error:
+            raise SolverError(
+                f"the resistance matrix could not be factorised ({error}); check for "
+                "non-positive drag or non-finite lubrication coefficients"
+            ) from error
+        self.counters.factorizations += 1
+        flat = rhs.reshape(3 * n, -1)
+        solution = factor.solve(np.ascontiguousarray(flat))
+        if not np.all(np.isfinite(solution)):
+            raise SolverError("the resistance solve produced non-finite velocities")
+        return solution.reshape(rhs.shape)
+
+    def _pattern_covers(self, keys: np.ndarray) -> bool:
+        if self.pattern is None:
+            return False
+        pattern_keys = self.pattern.keys
+        if len(pattern_keys) == 0:
+            return len(keys) == 0
+        position = np.minimum(np.searchsorted(pattern_keys, keys), len(pattern_keys) - 1)
+        return bool(np.all(pattern_keys[position] == keys))

@@ -1,0 +1,381 @@
+"""The :class:`Simulation`: composes state, models, control, integrator and observers.
+
+It has no physics of its own; it orders the work of its parts. One step
+(DESIGN.md "Data flow of one step"):
+
+.. code-block:: text
+
+    motion    = velocities at X(t)          # pairs -> models -> solver -> control
+    dt        = step_rule(motion)           # shortened to land on the next sample
+    box, t, strain advance; x += U dt (wrap); theta += omega dt
+    stretch  += u_t dt                      # old normal, old image
+    pairs     = neighbours(x)               # one table for every model
+    contacts  = create / keep / break; project stretch; friction law
+    check     : finite values, overlap below the limit
+    every sampling interval: Snapshot -> observers (in priority order)
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from framework.control import Control
+from framework.dynamics import EinsteinConvention, Motion, einstein_viscosity, solve_motion
+from framework.errors import InstabilityError, LoopdemError
+from framework.forces import Evaluation, ForceModel
+from framework.integrators import Euler, Integrator, StepRule
+from framework.neighbours import Pairs, find_pairs
+from framework.observer import Observer, RunSummary
+from framework.resistance import ResistanceSolver
+from framework.snapshot import Snapshot
+from framework.state import State
+
+#: relative tolerance within which a strain target counts as reached
+_STRAIN_SNAP = 1e-9
+
+
+class Simulation:
+    """A sheared suspension and everything that advances and watches it.
+
+    Parameters
+    ----------
+    state : State
+        Initial state (positions, radii, box, clocks, contact history).
+    models : sequence of ForceModel
+        Force models, e.g. ``[StokesDrag(), LinearSpringContact(...)]``. At most
+        one contact model (a model with ``update_contacts``).
+    control : Control
+        :class:`~framework.control.RateControl` or :class:`~framework.control.StressControl`.
+    integrator : Integrator
+        :class:`~framework.integrators.Euler` (default) or ``PredictorCorrector``.
+    step_rule : StepRule
+        Adaptive step parameters (``disp_max`` [a] ...).
+    observers : iterable of Observer
+        Watchers called every sampling interval.
+    stress_volume_thickness : float
+        Thickness of the layer that normalises stresses [a] (PHYSICS.md §2; 1.0
+        is LF_DEM's convention).
+    einstein : {"none", "consistent", "literal_2d"}
+        One-body stresslet convention (PHYSICS.md §3).
+    overlap_limit : float
+        Largest overlap d / a_bar before the run stops as unstable (§8.4).
+    solver_backend : str
+        Sparse backend of :class:`~framework.resistance.ResistanceSolver`.
+    pattern_skin : float
+        Extra reduced gap kept in the pair table when a model adds pair
+        resistance, so the sparse pattern stays valid for many steps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from framework.box import LeesEdwardsBox
+    >>> from framework.control import RateControl
+    >>> from models.stokes_drag import StokesDrag
+    >>> state = State(np.array([[2.0, 2.0], [7.0, 7.0]]), np.zeros(2), np.ones(2),
+    ...               LeesEdwardsBox(10.0, 10.0))
+    >>> sim = Simulation(state, [StokesDrag()], RateControl(1.0))
+    >>> sim.run(strain=0.01)
+    >>> round(sim.state.strain, 12)
+    0.01
+    """
+
+    def __init__(
+        self,
+        state: State,
+        models: Sequence[ForceModel],
+        control: Control,
+        integrator: Integrator | None = None,
+        step_rule: StepRule | None = None,
+        observers: Iterable[Observer] = (),
+        stress_volume_thickness: float = 1.0,
+        einstein: EinsteinConvention = "none",
+        overlap_limit: float = 0.1,
+        solver_backend: str = "superlu",
+        pattern_skin: float = 0.2,
+    ) -> None:
+        if not stress_volume_thickness > 0:
+            raise ValueError(
+                f"stress_volume_thickness must be > 0, got {stress_volume_thickness}"
+            )
+        if not overlap_limit > 0:
+            raise ValueError(f"overlap_limit must be > 0, got {overlap_limit}")
+        self.state = state
+        self.models = list(models)
+        names = [m.name for m in self.models]
+        if len(set(names)) != len(names):
+            raise ValueError(f"force model names must be unique, got {names}")
+        contact_models = [m for m in self.models if hasattr(m, "update_contacts")]
+        if len(contact_models) > 1:
+            raise ValueError("a scene can have at most one contact model")
+        self.contact_model = contact_models[0] if contact_models else None
+        self.control = control
+        self.integrator = integrator or Euler()
+        self.step_rule = step_rule or StepRule()
+        self.observers: list[Observer] = []
+        for observer in observers:
+            self.attach(observer)
+        self.stress_volume_thickness = float(stress_volume_thickness)
+        self.einstein_convention: EinsteinConvention = einstein
+        self.einstein = einstein_viscosity(
+            einstein, state.radii, state.box.area, self.stress_volume_thickness
+        )
+        self.overlap_limit = float(overlap_limit)
+        self.solver = ResistanceSolver(state.n_particles, solver_backend)
+        skin = pattern_skin if any(m.adds_pair_resistance for m in self.models) else 0.0
+        self.search_reduced_gap = max([m.reduced_gap_range for m in self.models] + [0.0]) + skin
+        self.last_dt = 0.0
+        self._pairs: Pairs | None = None
+        self._evaluation: Evaluation | None = None
+        self._motion: Motion | None = None
+        if self.contact_model is not None and state.contacts.stretch is None and len(
+            state.contacts
+        ) == 0:
+            state.contacts = self.contact_model.empty_store()
+        self.refresh_geometry()
+
+    # --- composition ----------------------------------------------------------------
+    def attach(self, observer: Observer) -> None:
+        """Add an observer (kept sorted by priority, stable for equal priorities)."""
+        if not isinstance(observer, Observer):
+            raise TypeError(f"observers must subclass framework.observer.Observer, got {observer!r}")
+        self.observers.append(observer)
+        self.observers.sort(key=lambda o: o.priority)
+
+    @property
+    def stress_volume(self) -> float:
+        """V = lx ly thickness [a^3]."""
+        return self.state.box.area * self.stress_volume_thickness
+
+    @property
+    def pairs(self) -> Pairs:
+        """The pair table of the current configuration."""
+        assert self._pairs is not None
+        return self._pairs
+
+    # --- services used by the integrators -------------------------------------------
+    def refresh_geometry(self) -> None:
+        """Find pairs at the current positions, update contacts, check for blow-up."""
+        state = self.state
+        if not np.all(np.isfinite(state.positions)):
+            raise InstabilityError(
+                f"non-finite positions at step {state.step} (strain {state.strain:.6g}): the "
+                "integration blew up; lower disp_max or use a smaller fixed_dt"
+            )
+        self._pairs = find_pairs(
+            state.positions,
+            state.radii,
+            state.box,
+            self.search_reduced_gap,
+            capacity_hint=len(self._pairs) + 16 if self._pairs is not None else 0,
+        )
+        if self.contact_model is not None:
+            self.contact_model.update_contacts(state, self._pairs)
+        self._evaluation = None
+        self._motion = None
+        overlap = self.max_overlap()
+        if overlap > self.overlap_limit:
+            raise InstabilityError(
+                f"overlap d/a_bar = {overlap:.4g} exceeds the limit {self.overlap_limit} at step "
+                f"{state.step} (strain {state.strain:.6g}): the springs are too soft for this "
+                "stress (raise kn and kt) or the step is too large (lower disp_max)"
+            )
+
+    def evaluation(self) -> Evaluation:
+        """The evaluation of the current configuration (computed once, then cached)."""
+        if self._evaluation is None:
+            self.motion()
+        assert self._evaluation is not None
+        return self._evaluation
+
+    def motion(self) -> Motion:
+        """Velocities and stresses at the current configuration (cached)."""
+        if self._motion is None:
+            evaluation = Evaluation(self.state, self.pairs)
+            motion = solve_motion(
+                evaluation,
+                self.models,
+                self.solver,
+                self.control,
+                self.stress_volume,
+                self.einstein,
+            )
+            if not np.all(np.isfinite(motion.velocity)):
+                raise InstabilityError(
+                    f"non-finite velocities at step {self.state.step}: lower disp_max"
+                )
+            self._evaluation, self._motion = evaluation, motion
+        return self._motion
+
+    def tangential_velocity(self) -> np.ndarray | None:
+        """Contact sliding velocities u_t at the current motion, or None without friction."""
+        model = self.contact_model
+        if model is None or not model.tangential:
+            return None
+        motion = self.motion()
+        return model.tangential_velocity(self.evaluation(), motion.velocity, motion.shear_rate)
+
+    @staticmethod
+    def max_speed(motion: Motion) -> float:
+        """Largest non-affine translational speed [a gd0]."""
+        v = motion.velocity
+        return float(np.sqrt(np.max(v[:, 0] ** 2 + v[:, 1] ** 2)))
+
+    @staticmethod
+    def max_sliding_speed(sliding: np.ndarray | None) -> float:
+        """Largest contact sliding speed [a gd0] (0 without contacts)."""
+        if sliding is None or len(sliding) == 0:
+            return 0.0
+        return float(np.sqrt(np.max(np.einsum("ij,ij->i", sliding, sliding))))
+
+    def max_overlap(self) -> float:
+        """Largest overlap d / a_bar over all pairs (= -xi_min, 0 without overlap)."""
+        if len(self.pairs) == 0:
+            return 0.0
+        return max(0.0, -float(self.pairs.reduced_gap.min()))
+
+    def move(self, motion: Motion, dt: float) -> np.ndarray:
+        """Advance clocks, box and particles by ``dt`` with the velocities of ``motion``.
+
+        Returns the new positions before wrapping (used by the predictor–corrector).
+        """
+        state = self.state
+        rate = motion.shear_rate
+        state.time += dt
+        state.strain += rate * dt
+        state.box.advance(rate, dt)
+        velocity = motion.velocity[:, :2].copy()
+        velocity[:, 0] += rate * state.positions[:, 1]
+        state.positions = state.positions + velocity * dt
+        unwrapped = state.positions.copy()
+        state.box.wrap(state.positions)
+        state.angles = state.angles + (motion.velocity[:, 2] - 0.5 * rate) * dt
+        self._evaluation = None
+        self._motion = None
+        return unwrapped
+
+    # --- running --------------------------------------------------------------------
+    def step(self, strain_left: float = math.inf, time_left: float = math.inf) -> float:
+        """Take one step (shortened to honour the targets); return dt [1/gd0]."""
+        dt = self.integrator.step(self, strain_left, time_left)
+        self.state.step += 1
+        self.last_dt = dt
+        return dt
+
+    def run(
+        self,
+        strain: float | None = None,
+        time: float | None = None,
+        max_steps: int | None = None,
+        progress: bool = False,
+    ) -> RunSummary:
+        """Run for a strain or a time interval, sampling the observers on the way.
+
+        Parameters
+        ----------
+        strain : float, optional
+            Strain to add to the current strain.
+        time : float, optional
+            Time [1/gd0] to add to the current time.
+        max_steps : int, optional
+            Stop after this many steps whatever the targets.
+        progress : bool
+            Show a progress bar (strain done / total, steps/s, current eta_r).
+
+        Returns
+        -------
+        RunSummary
+            Steps, final strain and time, wall seconds and status; also passed
+            to every observer's ``on_end``.
+        """
+        if strain is None and time is None and max_steps is None:
+            raise ValueError("run needs a strain, a time or max_steps")
+        state = self.state
+        end_strain = state.strain + strain if strain is not None else math.inf
+        end_time = state.time + time if time is not None else math.inf
+        for observer in self.observers:
+            observer.on_start(self)
+        schedule = [self._next_sample(o.every) for o in self.observers]
+        for observer in self.observers:
+            if observer.at_start:
+                observer.on_sample(self.snapshot())
+        started = wallclock.perf_counter()
+        steps = 0
+        bar = _progress_bar(progress, end_strain - state.strain if strain is not None else None)
+        summary = RunSummary(0, state.strain, state.time, 0.0)
+        try:
+            while True:
+                if state.strain >= end_strain * (1 - _STRAIN_SNAP) - _STRAIN_SNAP:
+                    break
+                if state.time >= end_time or (max_steps is not None and steps >= max_steps):
+                    break
+                target = min(schedule + [end_strain]) if schedule else end_strain
+                before = state.strain
+                self.step(target - state.strain, end_time - state.time)
+                steps += 1
+                self._snap_strain(target)
+                due = [k for k, s in enumerate(schedule) if state.strain >= s - _tolerance(s)]
+                if due:
+                    snap = self.snapshot()
+                    for k in due:
+                        self.observers[k].on_sample(snap)
+                        schedule[k] = self._next_sample(self.observers[k].every)
+                if bar is not None:
+                    bar.update(state.strain - before)
+                    bar.set_postfix(eta_r=f"{self.viscosity():.4g}", refresh=False)
+        except (LoopdemError, KeyboardInterrupt) as error:
+            summary = RunSummary(
+                steps,
+                state.strain,
+                state.time,
+                wallclock.perf_counter() - started,
+                status="interrupted" if isinstance(error, KeyboardInterrupt) else "failed",
+                error=str(error),
+            )
+            self._finish(summary, bar)
+            raise
+        summary = RunSummary(steps, state.strain, state.time, wallclock.perf_counter() - started)
+        self._finish(summary, bar)
+        return summary
+
+    def _finish(self, summary: RunSummary, bar: object) -> None:
+        if bar is not None:
+            bar.close()  # type: ignore[attr-defined]
+        for observer in self.observers:
+            observer.on_end(summary)
+
+    def _next_sample(self, every: float) -> float:
+        k = math.floor(self.state.strain / every + _STRAIN_SNAP) + 1
+        return k * every
+
+    def _snap_strain(self, target: float) -> None:
+        if abs(self.state.strain - target) <= _tolerance(target):
+            self.state.strain = target
+
+    def viscosity(self) -> float:
+        """Current relative viscosity eta_r = sigma~_xy / gd~ (from the cached motion)."""
+        from framework.observables import relative_viscosity
+
+        return relative_viscosity(self.motion())
+
+    def snapshot(self) -> Snapshot:
+        """A read-only :class:`~framework.snapshot.Snapshot` of the current state."""
+        from framework.observables import build_snapshot
+
+        return build_snapshot(self)
+
+
+def _tolerance(strain: float) -> float:
+    return _STRAIN_SNAP * max(1.0, abs(strain))
+
+
+def _progress_bar(enabled: bool, total: float | None) -> object:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="strain", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} "
+                "[{elapsed}<{remaining}, {rate_fmt}{postfix}]")
