@@ -1,0 +1,1 @@
+"""Speed, accuracy and stability studies (run with ``python -m benchmarks.<study>``)."""

@@ -1,0 +1,1 @@
+"""loopdem's engine: state, box, neighbours, solver, control, integrators, Simulation."""

@@ -17,7 +17,6 @@ from framework.errors import InstabilityError
 from framework.state import ContactStore
 
 if TYPE_CHECKING:
-    from framework.dynamics import Motion
     from framework.simulation import Simulation
 
 

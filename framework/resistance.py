@@ -106,9 +106,9 @@ def build_pattern(n_particles: int, i: np.ndarray, j: np.ndarray) -> SparsePatte
         + offsets[None, None, :]
     )
     indices = np.empty(9 * len(order), dtype=np.int32)
-    indices[entry.ravel()] = (3 * sorted_cols[:, None, None] + offsets[None, None, :]).repeat(
-        3, axis=1
-    ).ravel()
+    indices[entry.ravel()] = (
+        (3 * sorted_cols[:, None, None] + offsets[None, None, :]).repeat(3, axis=1).ravel()
+    )
     return SparsePattern(
         keys=i * n + j,
         indptr=indptr,

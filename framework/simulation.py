@@ -20,6 +20,8 @@ from __future__ import annotations
 import math
 import time as wallclock
 from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -98,9 +100,7 @@ class Simulation:
         pattern_skin: float = 0.2,
     ) -> None:
         if not stress_volume_thickness > 0:
-            raise ValueError(
-                f"stress_volume_thickness must be > 0, got {stress_volume_thickness}"
-            )
+            raise ValueError(f"stress_volume_thickness must be > 0, got {stress_volume_thickness}")
         if not overlap_limit > 0:
             raise ValueError(f"overlap_limit must be > 0, got {overlap_limit}")
         self.state = state
@@ -128,12 +128,18 @@ class Simulation:
         skin = pattern_skin if any(m.adds_pair_resistance for m in self.models) else 0.0
         self.search_reduced_gap = max([m.reduced_gap_range for m in self.models] + [0.0]) + skin
         self.last_dt = 0.0
+        #: folder where observers write their files (set by the builder / CLI)
+        self.output_dir: Path | None = None
+        #: the scene this simulation was built from, if any
+        self.scene: Any = None
         self._pairs: Pairs | None = None
         self._evaluation: Evaluation | None = None
         self._motion: Motion | None = None
-        if self.contact_model is not None and state.contacts.stretch is None and len(
-            state.contacts
-        ) == 0:
+        if (
+            self.contact_model is not None
+            and state.contacts.stretch is None
+            and len(state.contacts) == 0
+        ):
             state.contacts = self.contact_model.empty_store()
         self.refresh_geometry()
 
@@ -141,7 +147,9 @@ class Simulation:
     def attach(self, observer: Observer) -> None:
         """Add an observer (kept sorted by priority, stable for equal priorities)."""
         if not isinstance(observer, Observer):
-            raise TypeError(f"observers must subclass framework.observer.Observer, got {observer!r}")
+            raise TypeError(
+                f"observers must subclass framework.observer.Observer, got {observer!r}"
+            )
         self.observers.append(observer)
         self.observers.sort(key=lambda o: o.priority)
 
@@ -377,5 +385,8 @@ def _progress_bar(enabled: bool, total: float | None) -> object:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="strain", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} "
-                "[{elapsed}<{remaining}, {rate_fmt}{postfix}]")
+    return tqdm(
+        total=total,
+        unit="strain",
+        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} [{elapsed}<{remaining}, {rate_fmt}{postfix}]",
+    )

@@ -71,9 +71,7 @@ class ContactStore:
         """
         index = np.searchsorted(self.keys, keys)
         index = np.minimum(index, max(len(self.keys) - 1, 0))
-        found = (
-            self.keys[index] == keys if len(self.keys) else np.zeros(len(keys), dtype=bool)
-        )
+        found = self.keys[index] == keys if len(self.keys) else np.zeros(len(keys), dtype=bool)
         return index, found
 
 

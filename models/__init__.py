@@ -1,0 +1,1 @@
+"""Swappable force models: Stokes drag, lubrication, linear-spring contacts, friction laws."""

@@ -20,10 +20,16 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from framework.dynamics import Motion
 from framework.forces import Evaluation, ForceModel, Source
 from framework.neighbours import Pairs
 from framework.state import NOT_FRICTIONAL, SLIDING, ContactStore, State
 from models.friction import FrictionLaw
+from models.lubrication_kernels import (
+    N_PAIR_COEFFICIENTS,
+    dashpot_coefficients,
+    pair_resistance_block,
+)
 
 
 @njit(cache=True)
@@ -121,6 +127,99 @@ def _tangential_velocity(i, j, normal, separation, radii, velocity, shear_rate):
     return out
 
 
+@njit(cache=True)
+def _dashpot_blocks(i, j, normal, radii, normal_coefficient, tangential_coefficient):
+    m = len(i)
+    blocks = np.empty((m, 6, 6))
+    coefficients = np.empty(N_PAIR_COEFFICIENTS)
+    for c in range(m):
+        dashpot_coefficients(
+            radii[i[c]], radii[j[c]], normal_coefficient, tangential_coefficient, coefficients
+        )
+        pair_resistance_block(coefficients, normal[c, 0], normal[c, 1], blocks[c])
+    return blocks
+
+
+@njit(cache=True)
+def _dashpot_forces(i, j, separation, blocks, velocity, shear_rate, affine, n_particles):
+    """Dashpot force on i, generalised forces and xF stress sum for given velocities.
+
+    The pair velocity vector is (V_i, w_i, V_j, w_j) + affine * shear_rate *
+    (0, 0, -1/2, r_y, 0, -1/2) (rigid translation of i is a null vector).
+    """
+    m = len(i)
+    generalized = np.zeros((n_particles, 3))
+    force_on_i = np.empty((m, 2))
+    stress = np.zeros((2, 2))
+    u = np.empty(6)
+    for c in range(m):
+        a, b = i[c], j[c]
+        for k in range(3):
+            u[k] = velocity[a, k]
+            u[3 + k] = velocity[b, k]
+        if affine:
+            u[2] -= 0.5 * shear_rate
+            u[3] += shear_rate * separation[c, 1]
+            u[5] -= 0.5 * shear_rate
+        for row in range(6):
+            f = 0.0
+            for col in range(6):
+                f -= blocks[c, row, col] * u[col]
+            if row < 3:
+                generalized[a, row] += f
+            else:
+                generalized[b, row - 3] += f
+            if row < 2:
+                force_on_i[c, row] = f
+        rx, ry = separation[c, 0], separation[c, 1]
+        fx, fy = force_on_i[c, 0], force_on_i[c, 1]
+        stress[0, 0] += rx * fx
+        stress[0, 1] += 0.5 * (rx * fy + ry * fx)
+        stress[1, 1] += ry * fy
+    stress[1, 0] = stress[0, 1]
+    return generalized, force_on_i, stress
+
+
+@dataclass(frozen=True)
+class ContactDashpot:
+    """Implicit contact dashpot (PHYSICS.md §6.2), part of R_FU.
+
+    The pair blocks have the lubrication structure with the XA pattern times
+    ``C_n`` and the YA, YB, YC patterns times ``C_t``:
+    ``C_n = 4 kn tau_n`` for ``relaxation_time = tau_n > 0`` (for two small
+    spheres the normal dashpot is then ``kn tau_n``), ``C_n = 1 / regularization``
+    for ``relaxation_time <= 0`` ("lubrication at contact");
+    ``C_t = ln(1 / regularization)`` (0 with ``tangential=False``).
+
+    Parameters
+    ----------
+    relaxation_time : float
+        tau_n [1/gd0]; <= 0 selects lubrication at contact.
+    regularization : float
+        delta_L [dimensionless].
+    tangential : bool
+        Whether the tangential (YA, YB, YC) part is present.
+    """
+
+    relaxation_time: float = 1e-3
+    regularization: float = 1e-3
+    tangential: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0 < self.regularization < 1:
+            raise ValueError(f"dashpot regularization must be in (0, 1), got {self.regularization}")
+
+    def normal_coefficient(self, kn: float) -> float:
+        """C_n [dimensionless, multiplies the XA pattern]."""
+        if self.relaxation_time > 0:
+            return 4.0 * kn * self.relaxation_time
+        return 1.0 / self.regularization
+
+    def tangential_coefficient(self) -> float:
+        """C_t [dimensionless, multiplies the YA, YB, YC patterns]."""
+        return float(np.log(1.0 / self.regularization)) if self.tangential else 0.0
+
+
 @dataclass(frozen=True)
 class ContactForces:
     """Per-evaluation contact products (aligned with the contact store).
@@ -135,12 +234,15 @@ class ContactForces:
         Spring normal force ``kn a_bar d`` [F0].
     tangential_force : (M, 2) float
         Tangential spring force on i from j [F0].
+    dashpot_blocks : (M, 6, 6) float or None
+        The dashpot's R_FU pair blocks, when the model has a dashpot.
     """
 
     pair_index: np.ndarray
     force_on_i: np.ndarray
     normal_force: np.ndarray
     tangential_force: np.ndarray
+    dashpot_blocks: np.ndarray | None = None
 
 
 class LinearSpringContact(ForceModel):
@@ -155,6 +257,9 @@ class LinearSpringContact(ForceModel):
     friction : FrictionLaw or None
         :class:`~models.friction.CriticalLoad` or :class:`~models.friction.Coulomb`;
         ``None`` for frictionless contacts (no tangential springs are carried).
+    dashpot : ContactDashpot or None
+        Implicit contact dashpot in R_FU (a scene with it solves a sparse
+        system); ``None``: springs only, R_FU stays diagonal without lubrication.
 
     Examples
     --------
@@ -167,7 +272,13 @@ class LinearSpringContact(ForceModel):
     name = "contact"
     reduced_gap_range = 0.0
 
-    def __init__(self, kn: float, kt: float = 0.0, friction: FrictionLaw | None = None) -> None:
+    def __init__(
+        self,
+        kn: float,
+        kt: float = 0.0,
+        friction: FrictionLaw | None = None,
+        dashpot: ContactDashpot | None = None,
+    ) -> None:
         if not kn > 0:
             raise ValueError(f"contact stiffness kn must be > 0, got {kn}")
         if friction is not None and not kt > 0:
@@ -177,6 +288,8 @@ class LinearSpringContact(ForceModel):
         self.kn = float(kn)
         self.kt = float(kt)
         self.friction = friction
+        self.dashpot = dashpot
+        self.adds_pair_resistance = dashpot is not None
 
     @property
     def tangential(self) -> bool:
@@ -215,10 +328,70 @@ class LinearSpringContact(ForceModel):
             tangential = self.kt * a_bar[:, None] * store.stretch
         else:
             tangential = np.zeros((len(index), 2))
-        evaluation.products[self.name] = ContactForces(index, force_on_i, normal_force, tangential)
-        evaluation.add_source(
-            "contact", Source(generalized, stress, rate_proportional=False)
+        evaluation.add_source("contact", Source(generalized, stress, rate_proportional=False))
+        blocks = None
+        if self.dashpot is not None and len(index):
+            blocks = _dashpot_blocks(
+                pairs.i[index],
+                pairs.j[index],
+                pairs.normal[index],
+                state.radii,
+                self.dashpot.normal_coefficient(self.kn),
+                self.dashpot.tangential_coefficient(),
+            )
+            evaluation.add_pair_blocks(index, blocks)
+            affine_force, _, affine_stress = _dashpot_forces(
+                pairs.i[index],
+                pairs.j[index],
+                pairs.separation[index],
+                blocks,
+                np.zeros((state.n_particles, 3)),
+                1.0,
+                True,
+                state.n_particles,
+            )
+            evaluation.add_source(
+                "dashpot", Source(affine_force, affine_stress, rate_proportional=True)
+            )
+        evaluation.products[self.name] = ContactForces(
+            index, force_on_i, normal_force, tangential, blocks
         )
+
+    def induced_stress(self, evaluation: Evaluation, velocity: np.ndarray) -> np.ndarray:
+        """Dashpot x F stress sum [F0 a] for the non-affine velocities ``velocity``."""
+        forces = self.forces(evaluation)
+        if forces.dashpot_blocks is None:
+            return np.zeros((2, 2))
+        pairs, index = evaluation.pairs, forces.pair_index
+        _, _, stress = _dashpot_forces(
+            pairs.i[index],
+            pairs.j[index],
+            pairs.separation[index],
+            forces.dashpot_blocks,
+            velocity,
+            0.0,
+            False,
+            evaluation.state.n_particles,
+        )
+        return stress
+
+    def total_force_on_i(self, evaluation: Evaluation, motion: Motion) -> np.ndarray:
+        """Contact force on i from j: springs plus dashpot at the full velocities [F0]."""
+        forces = self.forces(evaluation)
+        if forces.dashpot_blocks is None:
+            return forces.force_on_i.copy()
+        pairs, index = evaluation.pairs, forces.pair_index
+        _, dashpot_force, _ = _dashpot_forces(
+            pairs.i[index],
+            pairs.j[index],
+            pairs.separation[index],
+            forces.dashpot_blocks,
+            motion.velocity,
+            motion.shear_rate,
+            True,
+            evaluation.state.n_particles,
+        )
+        return forces.force_on_i + dashpot_force
 
     def forces(self, evaluation: Evaluation) -> ContactForces:
         """The contact products of an evaluation this model contributed to."""
@@ -292,7 +465,3 @@ class LinearSpringContact(ForceModel):
     def is_sliding(self, state: State) -> np.ndarray:
         """Boolean mask of sliding contacts."""
         return state.contacts.friction_state == SLIDING
-
-    def total_force_on_i(self, evaluation: Evaluation, motion: object) -> np.ndarray:
-        """Total contact force on i from j (springs, plus the dashpot when present) [F0]."""
-        return self.forces(evaluation).force_on_i.copy()

@@ -1,0 +1,31 @@
+# loopdem quickstart: a small dense frictional suspension under imposed stress.
+# 200 bidisperse disks (radii 1 and 1.4, equal areas) at area fraction 0.76,
+# Stokes drag + linear springs with the Critical Load Model (mu = 1), stress
+# control at sigma~ = 5 (sigma0 units), Euler with disp_max = 1e-3.
+# Runs in about a minute on 2 cores: `loopdem run configs/quickstart.yaml`.
+schema_version: 1
+name: quickstart
+seed: 1
+particles:
+  n: 200
+  area_fraction: 0.76
+  size_ratio: 1.4
+control:
+  type: stress
+  stress: 5.0
+models:
+  - type: stokes_drag
+  - type: linear_spring_contact
+    kn: 2000.0
+    kt: 1000.0
+    friction:
+      type: critical_load
+      mu: 1.0
+integrator:
+  type: euler
+  disp_max: 1.0e-3
+run:
+  strain: 1.0
+observers:
+  - type: rheology
+    every: 0.02

@@ -1,0 +1,191 @@
+"""Turn a validated :class:`~framework.config.SceneConfig` into a running :class:`Simulation`.
+
+The scene (pure data) and the simulation (arrays, open files) are kept apart,
+as OpenMM's System/Context: :func:`build_simulation` is the only bridge.
+Built-in observers are named by ``type``; a ``custom`` observer is imported
+from its ``package.module:ClassName`` path.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from framework.box import LeesEdwardsBox
+from framework.config import (
+    CoulombConfig,
+    CriticalLoadConfig,
+    CustomObserverConfig,
+    LinearSpringContactConfig,
+    LoopsObserverConfig,
+    LubricationConfig,
+    ModelConfig,
+    ObserverConfig,
+    RateControlConfig,
+    RheologyObserverConfig,
+    SceneConfig,
+    StokesDragConfig,
+)
+from framework.control import Control, RateControl, StressControl
+from framework.errors import ConfigError
+from framework.forces import ForceModel
+from framework.integrators import Euler, Integrator, PredictorCorrector, StepRule
+from framework.observer import Observer
+from framework.simulation import Simulation
+from framework.state import State
+
+
+def initial_state(scene: SceneConfig) -> State:
+    """The initial :class:`State` of a scene (random packing or file)."""
+    from framework import initial
+
+    p = scene.particles
+    if p.file is not None:
+        if not Path(p.file).is_file():
+            raise ConfigError(f"particles.file: initial configuration {str(p.file)!r} not found")
+        packing = initial.load_configuration(p.file)
+    else:
+        assert p.n is not None and p.area_fraction is not None
+        packing = initial.random_packing(
+            p.n,
+            p.area_fraction,
+            size_ratio=p.size_ratio,
+            aspect_ratio=p.aspect_ratio,
+            seed=scene.seed,
+            small_area_share=p.small_area_share,
+        )
+    n = len(packing.radii)
+    return State(
+        packing.positions, np.zeros(n), packing.radii, LeesEdwardsBox(packing.lx, packing.ly)
+    )
+
+
+def build_model(config: ModelConfig) -> ForceModel:
+    """One force model from its config."""
+    from models.contact import ContactDashpot, LinearSpringContact
+    from models.friction import Coulomb, CriticalLoad, FrictionLaw
+    from models.stokes_drag import StokesDrag
+
+    if isinstance(config, StokesDragConfig):
+        return StokesDrag(config.coefficient)
+    if isinstance(config, LubricationConfig):
+        from models.lubrication import Lubrication
+
+        return Lubrication(
+            regularization=config.regularization,
+            cutoff_gap=config.cutoff_gap,
+            mode=config.mode,
+            rotation_stresslet=config.rotation_stresslet,
+        )
+    if isinstance(config, LinearSpringContactConfig):
+        friction: FrictionLaw | None = None
+        if isinstance(config.friction, CriticalLoadConfig):
+            friction = CriticalLoad(
+                config.friction.mu, config.friction.critical_load, config.friction.bound
+            )
+        elif isinstance(config.friction, CoulombConfig):
+            friction = Coulomb(config.friction.mu_static, config.friction.mu_dynamic)
+        kt = config.kt if config.kt is not None else 0.5 * config.kn
+        dashpot = None
+        if config.dashpot is not None:
+            dashpot = ContactDashpot(
+                relaxation_time=config.dashpot.relaxation_time,
+                regularization=config.dashpot.regularization,
+                tangential=config.dashpot.tangential,
+            )
+        return LinearSpringContact(config.kn, kt, friction, dashpot)
+    raise ConfigError(f"unknown model config {config!r}")
+
+
+def build_control(scene: SceneConfig) -> Control:
+    """The shear control of a scene."""
+    if isinstance(scene.control, RateControlConfig):
+        return RateControl(scene.control.shear_rate)
+    return StressControl(scene.control.stress)
+
+
+def build_integrator(scene: SceneConfig) -> tuple[Integrator, StepRule]:
+    """The integrator and its step rule."""
+    config = scene.integrator
+    rule = StepRule(config.disp_max, config.dt_min, config.dt_max, config.fixed_dt)
+    integrator: Integrator = (
+        PredictorCorrector() if config.type == "predictor_corrector" else Euler()
+    )
+    return integrator, rule
+
+
+#: built-in observers: type -> "module:Class"
+BUILTIN_OBSERVERS = {
+    "rheology": "observers.rheology:Rheology",
+    "loops": "observers.loops:Loops",
+}
+
+
+def import_object(path: str, what: str) -> Any:
+    """Import ``package.module:Name``; errors name the path and what is missing."""
+    module_name, _, attribute = path.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise ConfigError(
+            f"{what}: cannot import module {module_name!r} ({error}); check the import path "
+            "and that the package is installed or on PYTHONPATH"
+        ) from None
+    if not hasattr(module, attribute):
+        raise ConfigError(f"{what}: module {module_name!r} has no attribute {attribute!r}")
+    return getattr(module, attribute)
+
+
+def build_observer(config: ObserverConfig, position: int) -> Observer:
+    """One observer from its config."""
+    where = f"observers.{position}"
+    options: dict[str, Any] = {"every": config.every}
+    if isinstance(config, CustomObserverConfig):
+        cls = import_object(config.path, f"{where}.path")
+        options.update(config.options)
+    else:
+        cls = import_object(BUILTIN_OBSERVERS[config.type], where)
+        if isinstance(config, LoopsObserverConfig):
+            options.update(max_order=config.max_order, method=config.method)
+        elif not isinstance(config, RheologyObserverConfig):
+            raise ConfigError(f"{where}: unknown observer {config!r}")
+    if not (isinstance(cls, type) and issubclass(cls, Observer)):
+        raise ConfigError(f"{where}: {cls!r} is not a subclass of framework.observer.Observer")
+    try:
+        return cls(**options)
+    except TypeError as error:
+        raise ConfigError(f"{where}: cannot build {cls.__name__}: {error}") from None
+
+
+def build_simulation(scene: SceneConfig, output_dir: str | Path | None = None) -> Simulation:
+    """Build the simulation a scene describes.
+
+    Parameters
+    ----------
+    scene : SceneConfig
+        A validated scene.
+    output_dir : str or Path, optional
+        Where observers write their files (``Simulation.output_dir``).
+    """
+    observers = [build_observer(o, k) for k, o in enumerate(scene.observers)]
+    models = [build_model(m) for m in scene.models]
+    integrator, rule = build_integrator(scene)
+    state = initial_state(scene)
+    sim = Simulation(
+        state,
+        models,
+        build_control(scene),
+        integrator=integrator,
+        step_rule=rule,
+        observers=observers,
+        stress_volume_thickness=scene.stress.volume_thickness,
+        einstein=scene.stress.einstein,
+        overlap_limit=scene.run.overlap_limit,
+        solver_backend=scene.run.solver,
+    )
+    sim.output_dir = Path(output_dir) if output_dir is not None else None
+    sim.scene = scene
+    return sim

@@ -1,0 +1,305 @@
+"""Scene files: YAML validated by pydantic (DESIGN.md "Configuration").
+
+A scene names the particles, the shear control, the force models (a list with
+``type:`` selectors), the integrator, the stress conventions, the run length
+and the observers. Unknown keys and out-of-range values are errors naming the
+key, the value and the allowed range. Units are those of PHYSICS.md: lengths in
+the small radius a, stress in sigma0, rates in gd0, forces in F0.
+
+YAML is read with ``yaml.safe_load``: a scene cannot run code, except an
+observer it names by import path (``type: custom``), which is imported.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from framework.errors import ConfigError
+
+SCHEMA_VERSION = 1
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- particles ------------------------------------------------------------------------
+class ParticlesConfig(_Strict):
+    """Initial configuration: a random bidisperse packing or a file."""
+
+    n: int | None = Field(None, ge=2, description="number of particles (random packing)")
+    area_fraction: float | None = Field(
+        None, gt=0.0, le=0.9, description="phi = sum pi a^2 / (lx ly), in (0, 0.9]"
+    )
+    size_ratio: float = Field(1.4, ge=1.0, description="large/small radius, >= 1")
+    small_area_share: float = Field(0.5, gt=0.0, lt=1.0, description="area share of small ones")
+    aspect_ratio: float = Field(1.0, gt=0.0, description="lx / ly")
+    file: Path | None = Field(
+        None, description="loopdem .npz or LF_DEM configuration file (instead of n/phi)"
+    )
+
+    @model_validator(mode="after")
+    def _source(self) -> ParticlesConfig:
+        if self.file is None and (self.n is None or self.area_fraction is None):
+            raise ValueError(
+                "give either 'file' (an initial configuration) or both 'n' and 'area_fraction'"
+            )
+        if self.file is not None and (self.n is not None or self.area_fraction is not None):
+            raise ValueError("'file' excludes 'n' and 'area_fraction' (they come from the file)")
+        return self
+
+
+# --- control --------------------------------------------------------------------------
+class StressControlConfig(_Strict):
+    """Imposed shear stress sigma~ [sigma0]."""
+
+    type: Literal["stress"]
+    stress: float = Field(gt=0.0, description="imposed shear stress in sigma0, > 0")
+
+
+class RateControlConfig(_Strict):
+    """Imposed shear rate [gd0]."""
+
+    type: Literal["rate"]
+    shear_rate: float = Field(description="imposed shear rate in gd0, non-zero")
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> RateControlConfig:
+        if self.shear_rate == 0:
+            raise ValueError("shear_rate must be non-zero")
+        return self
+
+
+ControlConfig = Annotated[StressControlConfig | RateControlConfig, Field(discriminator="type")]
+
+
+# --- models ---------------------------------------------------------------------------
+class StokesDragConfig(_Strict):
+    """One-body Stokes drag (PHYSICS.md §3)."""
+
+    type: Literal["stokes_drag"]
+    coefficient: float = Field(1.0, gt=0.0, description="LF_DEM sd_coeff")
+
+
+class LubricationConfig(_Strict):
+    """Regularised pairwise lubrication (PHYSICS.md §4)."""
+
+    type: Literal["lubrication"]
+    regularization: float = Field(1e-3, gt=0.0, lt=1.0, description="delta_L")
+    cutoff_gap: float = Field(0.5, gt=0.0, lt=1.0, description="xi_max, reduced gap")
+    mode: Literal["tangential", "normal"] = "tangential"
+    rotation_stresslet: Literal["jeffrey", "lfdem"] = "jeffrey"
+
+
+class CriticalLoadConfig(_Strict):
+    """Critical Load Model friction (PHYSICS.md §6.4)."""
+
+    type: Literal["critical_load"]
+    mu: float = Field(ge=0.0, description="friction coefficient")
+    critical_load: float = Field(1.0, gt=0.0, description="F0 in force units")
+    bound: Literal["mu_(Fn-F0)", "mu_Fn"] = "mu_(Fn-F0)"
+
+
+class CoulombConfig(_Strict):
+    """Plain Coulomb friction."""
+
+    type: Literal["coulomb"]
+    mu_static: float = Field(ge=0.0)
+    mu_dynamic: float | None = Field(None, ge=0.0)
+
+
+FrictionConfig = Annotated[CriticalLoadConfig | CoulombConfig, Field(discriminator="type")]
+
+
+class DashpotConfig(_Strict):
+    """Implicit contact dashpot (PHYSICS.md §6.2).
+
+    ``relaxation_time > 0`` gives C_n = 4 kn tau; ``relaxation_time <= 0`` means
+    "lubrication at contact", C_n = 1 / regularization. C_t = ln(1 / regularization).
+    """
+
+    relaxation_time: float = Field(1e-3, description="tau_n [1/gd0]; <= 0: lubrication at contact")
+    regularization: float = Field(1e-3, gt=0.0, lt=1.0, description="delta_L for C_n and C_t")
+    tangential: bool = Field(True, description="include the tangential (YA/YB/YC) dashpot")
+
+
+class LinearSpringContactConfig(_Strict):
+    """Linear-spring contacts (PHYSICS.md §6)."""
+
+    type: Literal["linear_spring_contact"]
+    kn: float = Field(gt=0.0, description="normal stiffness [F0/a], > 0")
+    kt: float | None = Field(None, gt=0.0, description="tangential stiffness [F0/a]; default kn/2")
+    friction: FrictionConfig | None = None
+    dashpot: DashpotConfig | None = None
+
+
+ModelConfig = Annotated[
+    StokesDragConfig | LubricationConfig | LinearSpringContactConfig,
+    Field(discriminator="type"),
+]
+
+
+# --- integration, stress conventions, run ---------------------------------------------
+class IntegratorConfig(_Strict):
+    """Time integration (PHYSICS.md §8)."""
+
+    type: Literal["euler", "predictor_corrector"] = "euler"
+    disp_max: float = Field(1e-3, gt=0.0, le=0.1, description="max displacement per step [a]")
+    dt_min: float | None = Field(None, gt=0.0)
+    dt_max: float | None = Field(None, gt=0.0)
+    fixed_dt: float | None = Field(None, gt=0.0, description="constant step instead of disp_max")
+
+
+class StressConfig(_Strict):
+    """Stress conventions (PHYSICS.md §2–3)."""
+
+    volume_thickness: float = Field(1.0, gt=0.0, description="V = lx ly thickness [a]")
+    einstein: Literal["none", "consistent", "literal_2d"] = "none"
+
+
+class RunConfig(_Strict):
+    """Run length and safety limits."""
+
+    strain: float | None = Field(None, gt=0.0, description="strain to run")
+    time: float | None = Field(None, gt=0.0, description="time to run [1/gd0]")
+    overlap_limit: float = Field(0.1, gt=0.0, le=1.0, description="stop when d/a_bar exceeds it")
+    solver: Literal["superlu"] = "superlu"
+
+    @model_validator(mode="after")
+    def _length(self) -> RunConfig:
+        if self.strain is None and self.time is None:
+            raise ValueError("give the run length as 'strain' or 'time'")
+        return self
+
+
+# --- observers ------------------------------------------------------------------------
+class _ObserverBase(_Strict):
+    every: float = Field(0.1, gt=0.0, description="sampling interval in strain")
+
+
+class RheologyObserverConfig(_ObserverBase):
+    """Per-sample scalars, written to rheology.csv at the end."""
+
+    type: Literal["rheology"]
+
+
+class LoopsObserverConfig(_ObserverBase):
+    """Loop decomposition of the frictional network."""
+
+    type: Literal["loops"]
+    max_order: int = Field(8, ge=3, le=16, description="largest loop order, >= 3")
+    method: Literal["paper", "cycle_basis", "faces"] = "paper"
+
+
+class CustomObserverConfig(_ObserverBase):
+    """A user observer named by import path ``package.module:ClassName``."""
+
+    type: Literal["custom"]
+    path: str = Field(pattern=r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+ObserverConfig = Annotated[
+    RheologyObserverConfig | LoopsObserverConfig | CustomObserverConfig,
+    Field(discriminator="type"),
+]
+
+
+class SceneConfig(_Strict):
+    """A complete scene."""
+
+    schema_version: Literal[1] = SCHEMA_VERSION
+    name: str = Field("scene", pattern=r"^[\w.-]+$", description="run name (a file-name stem)")
+    seed: int = Field(0, ge=0)
+    particles: ParticlesConfig
+    control: ControlConfig
+    models: list[ModelConfig] = Field(min_length=1)
+    integrator: IntegratorConfig = IntegratorConfig()
+    stress: StressConfig = StressConfig()
+    run: RunConfig
+    observers: list[ObserverConfig] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SceneConfig:
+        kinds = [m.type for m in self.models]
+        for kind in set(kinds):
+            if kinds.count(kind) > 1:
+                raise ValueError(f"model {kind!r} is listed twice")
+        if "stokes_drag" not in kinds:
+            raise ValueError("models must include 'stokes_drag' (it makes R_FU positive definite)")
+        if "lubrication" in kinds and "linear_spring_contact" not in kinds:
+            raise ValueError(
+                "lubrication without linear_spring_contact lets particles overlap freely; "
+                "add a linear_spring_contact model"
+            )
+        return self
+
+
+def _format_errors(error: ValidationError, source: str) -> str:
+    lines = [f"{source}: {error.error_count()} problem(s) in the scene"]
+    for item in error.errors():
+        location = ".".join(str(p) for p in item["loc"]) or "(top level)"
+        value = item.get("input")
+        shown = "" if isinstance(value, dict | list) else f" (got {value!r})"
+        lines.append(f"  - {location}: {item['msg']}{shown}")
+    return "\n".join(lines)
+
+
+def parse_scene(data: Any, source: str = "scene") -> SceneConfig:
+    """Validate a scene given as a mapping; raise :class:`ConfigError` naming each problem."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a scene must be a YAML mapping, got {type(data).__name__}")
+    try:
+        return SceneConfig.model_validate(data)
+    except ValidationError as error:
+        raise ConfigError(_format_errors(error, source)) from None
+
+
+def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> SceneConfig:
+    """Read and validate a YAML scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The scene file.
+    overrides : dict, optional
+        Dotted keys to replace before validation, e.g. ``{"run.strain": 2.0}``.
+        A relative ``particles.file`` is resolved against the scene's folder.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"scene file {str(path)!r} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    if isinstance(data, dict):
+        for key, value in (overrides or {}).items():
+            _set_dotted(data, key, value)
+        particles = data.get("particles")
+        if isinstance(particles, dict) and particles.get("file"):
+            file = Path(particles["file"])
+            if not file.is_absolute():
+                particles["file"] = str(path.parent / file)
+    return parse_scene(data, str(path))
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    node: Any = data
+    for part in parts[:-1]:
+        node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
+    last = parts[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def dump_scene(scene: SceneConfig) -> str:
+    """The fully resolved scene (defaults filled in) as YAML."""
+    return yaml.safe_dump(scene.model_dump(mode="json"), sort_keys=False)
