@@ -360,7 +360,7 @@ class Simulation:
         return k * every
 
     def _snap_strain(self, target: float) -> None:
-        if abs(self.state.strain - target) <= _tolerance(target):
+        if math.isfinite(target) and abs(self.state.strain - target) <= _tolerance(target):
             self.state.strain = target
 
     def viscosity(self) -> float:

@@ -108,7 +108,13 @@ def _spring_forces(i, j, normal, separation, overlap, radii, kn, kt, stretch, n_
 
 
 @njit(cache=True)
-def _tangential_velocity(i, j, normal, separation, radii, velocity, shear_rate):
+def relative_tangential_velocity(i, j, normal, separation, radii, velocity, shear_rate):
+    """Tangential velocity u_t of j's surface relative to i's at each contact (§6.3) [a gd0].
+
+    ``u_rel = V_j - V_i + gd r_y e_x - (a_i Omega_i + a_j Omega_j) t`` with the
+    non-affine (v_x, v_y, w_z) in ``velocity``, total spins ``Omega = w - gd / 2``
+    and ``t = (-n_y, n_x)``; ``u_t = u_rel - (u_rel . n) n``. Pure rolling gives 0.
+    """
     m = len(i)
     out = np.empty((m, 2))
     for c in range(m):
@@ -421,7 +427,7 @@ class LinearSpringContact(ForceModel):
         """
         pairs = evaluation.pairs
         index = self.forces(evaluation).pair_index
-        return _tangential_velocity(
+        return relative_tangential_velocity(
             pairs.i[index],
             pairs.j[index],
             pairs.normal[index],

@@ -1,0 +1,156 @@
+"""Scene files, the builder and the command line."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from framework.build import build_simulation
+from framework.cli import main
+from framework.config import dump_scene, load_scene, parse_scene
+from framework.errors import ConfigError
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+BASE = {
+    "name": "t",
+    "seed": 1,
+    "particles": {"n": 40, "area_fraction": 0.7},
+    "control": {"type": "stress", "stress": 5.0},
+    "models": [
+        {"type": "stokes_drag"},
+        {
+            "type": "linear_spring_contact",
+            "kn": 1000.0,
+            "friction": {"type": "critical_load", "mu": 1.0},
+        },
+    ],
+    "run": {"strain": 0.01},
+    "observers": [{"type": "rheology", "every": 0.005}],
+}
+
+
+def edited(path, value):
+    scene = copy.deepcopy(BASE)
+    node = scene
+    keys = path.split(".")
+    for key in keys[:-1]:
+        node = node[int(key)] if isinstance(node, list) else node[key]
+    last = keys[-1]
+    if value is KeyError:
+        del node[last]
+    elif isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+    return scene
+
+
+# each bad scene and the words the error must contain (the key and the problem)
+BAD_SCENES = [
+    (edited("particles.radius", 1.0), ["particles.radius", "Extra inputs"]),
+    (edited("particles.n", "many"), ["particles.n", "integer"]),
+    (edited("particles.area_fraction", 0.95), ["particles.area_fraction", "0.9"]),
+    (edited("particles.area_fraction", 0.0), ["particles.area_fraction", "greater than 0"]),
+    (edited("particles.size_ratio", 0.8), ["particles.size_ratio", "greater than or equal to 1"]),
+    (edited("particles.n", 1), ["particles.n", "greater than or equal to 2"]),
+    (edited("models.1.kn", -5.0), ["kn", "greater than 0"]),
+    (edited("models.1.kt", 0.0), ["kt", "greater than 0"]),
+    (edited("control.stress", 0.0), ["control.stress", "greater than 0"]),
+    (edited("control", {"type": "rate", "shear_rate": 0.0}), ["shear_rate", "non-zero"]),
+    (edited("control.type", "strain"), ["control", "stress", "rate"]),
+    (edited("integrator", {"disp_max": 0.0}), ["integrator.disp_max", "greater than 0"]),
+    (edited("models.0", {"type": "stokes_drag", "coeff": 1}), ["models.0", "coeff"]),
+    (edited("models", [{"type": "linear_spring_contact", "kn": 1.0}]), ["stokes_drag"]),
+    (edited("run", {}), ["run", "strain"]),
+    (edited("observers.0", {"type": "loops", "max_order": 2}), ["max_order", "3"]),
+    (edited("observers.0", {"type": "custom", "path": "not a path"}), ["observers.0", "path"]),
+    (edited("particles", {"file": "x.npz", "n": 10}), ["particles", "file"]),
+    (edited("models.1.friction", {"type": "critical_load", "mu": -1}), ["mu", "greater than"]),
+    (edited("name", "a/b"), ["name", "pattern"]),
+]
+
+
+@pytest.mark.parametrize("scene, words", BAD_SCENES)
+def test_bad_scene_names_the_problem(scene, words):
+    with pytest.raises(ConfigError) as error:
+        parse_scene(scene, "bad.yaml")
+    message = str(error.value)
+    for word in words:
+        assert word in message, f"{word!r} not in:\n{message}"
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("particles: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_scene(bad)
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_scene(tmp_path / "nope.yaml")
+
+
+def test_missing_configuration_file_is_named(tmp_path):
+    scene = parse_scene(edited("particles", {"file": str(tmp_path / "start.npz")}))
+    with pytest.raises(ConfigError, match="start.npz"):
+        build_simulation(scene)
+
+
+def test_unknown_observer_import_path():
+    scene = parse_scene(edited("observers.0", {"type": "custom", "path": "nowhere.mod:Thing"}))
+    with pytest.raises(ConfigError, match="nowhere.mod"):
+        build_simulation(scene)
+
+
+def test_custom_observer_by_import_path(tmp_path, monkeypatch):
+    module = tmp_path / "my_watchers.py"
+    module.write_text(
+        "from observers import Observer\n"
+        "class Count(Observer):\n"
+        "    def __init__(self, every=0.1, label='x'):\n"
+        "        super().__init__(every)\n"
+        "        self.label, self.n = label, 0\n"
+        "    def on_sample(self, snapshot):\n"
+        "        self.n += 1\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    scene = parse_scene(
+        edited(
+            "observers.0",
+            {"type": "custom", "path": "my_watchers:Count", "every": 0.002, "options": {"label": "y"}},
+        )
+    )
+    sim = build_simulation(scene)
+    sim.run(strain=scene.run.strain)
+    (watcher,) = sim.observers
+    assert watcher.label == "y" and watcher.n == 5
+
+
+def test_resolved_scene_round_trips():
+    scene = load_scene(CONFIGS / "quickstart.yaml")
+    again = parse_scene(yaml.safe_load(dump_scene(scene)))
+    assert again == scene
+
+
+@pytest.mark.parametrize("name", ["quickstart.yaml", "tests/contact_only.yaml", "tests/frictionless.yaml"])
+def test_shipped_scenes_validate(name):
+    load_scene(CONFIGS / name)
+
+
+def test_cli_run_writes_outputs_and_refuses_overwrite(tmp_path, capsys):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(BASE))
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 0
+    rheology = np.genfromtxt(out / "rheology.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(rheology["strain"], [0.005, 0.01], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rheology["sigma_xy"], 5.0, rtol=1e-10)
+    assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["validate", str(scene)]) == 0
+    assert main(["run", str(scene), "--out", str(out), "--overwrite", "--strain", "0.005",
+                 "--no-progress"]) == 0  # fmt: skip
+    assert np.atleast_1d(np.genfromtxt(out / "rheology.csv", delimiter=",", names=True)).size == 1
