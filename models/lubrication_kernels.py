@@ -462,7 +462,9 @@ def regularised_gap_factors(xi: float, delta_l: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _fill_scalar_functions(a_i, a_j, inverse_factor, log_factor, out):
+def _fill_scalar_functions(
+    a_i: float, a_j: float, inverse_factor: float, log_factor: float, out: np.ndarray
+) -> None:
     """Write all 36 scalar functions with the given singular factors."""
     size_ratio = a_j / a_i
     inverse_ratio = a_i / a_j
