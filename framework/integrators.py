@@ -151,6 +151,11 @@ class PredictorCorrector(Integrator):
         second_total = second.velocity[:, :2].copy()
         second_total[:, 0] += second.shear_rate * unwrapped[:, 1]
         state.positions = start_positions + 0.5 * (first_total + second_total) * dt
+        correction = 0.5 * (second.velocity[:, :2] - first.velocity[:, :2])
+        sim.record_travel(
+            float(np.sqrt(np.max(np.einsum("ij,ij->i", correction, correction)))) * dt,
+            0.5 * (second.shear_rate - first.shear_rate) * dt,
+        )
         state.box.offset = start_offset
         state.box.advance(mean_rate, dt)
         state.box.wrap(state.positions)

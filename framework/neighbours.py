@@ -1,7 +1,10 @@
 """Pair search in a Lees–Edwards box (PHYSICS.md §7, "Cell lists").
 
-:func:`find_pairs` returns one :class:`Pairs` table per evaluation; every model
-reads the same table, so pairs are found once per step, not once per model.
+:class:`NeighbourList` returns one :class:`Pairs` table per evaluation; every
+model reads the same table, so pairs are found once per step, not once per
+model. It keeps a Verlet list (pairs within the range plus a skin, found by
+:func:`find_pairs`) and only recomputes the geometry of those candidates until
+particles may have crossed the skin.
 A pair (i, j), ``i < j``, is listed when its reduced gap
 ``xi = 2 |r| / (a_i + a_j) - 2`` is at most ``max_reduced_gap``; ``r`` is the
 minimal Lees–Edwards image. Pairs are sorted by their key ``i * N + j``, so the
@@ -239,6 +242,92 @@ def find_pairs(
         out_i[:count][order], out_j[:count][order], out_r[:count][order],
         out_k[:count][order], radii,
     )  # fmt: skip
+
+
+@njit(cache=True)
+def _candidate_geometry(i, j, positions, radii, lx, ly, offset):
+    m = len(i)
+    separation = np.empty((m, 2))
+    distance = np.empty(m)
+    normal = np.empty((m, 2))
+    gap = np.empty(m)
+    reduced_gap = np.empty(m)
+    image = np.empty(m, dtype=np.int64)
+    for c in range(m):
+        a, b = i[c], j[c]
+        rx, ry, k = minimal_image_pair(
+            positions[b, 0] - positions[a, 0], positions[b, 1] - positions[a, 1], lx, ly, offset
+        )
+        r = np.sqrt(rx * rx + ry * ry)
+        contact = radii[a] + radii[b]
+        separation[c, 0] = rx
+        separation[c, 1] = ry
+        distance[c] = r
+        normal[c, 0] = rx / r
+        normal[c, 1] = ry / r
+        gap[c] = r - contact
+        reduced_gap[c] = 2.0 * (r - contact) / contact
+        image[c] = k
+    return separation, distance, normal, gap, reduced_gap, image
+
+
+class NeighbourList:
+    """Verlet list over :func:`find_pairs`, valid across the sheared boundary.
+
+    The candidates are the pairs within ``max_reduced_gap + skin``. Between
+    rebuilds only their minimal-image geometry is recomputed. The list is
+    rebuilt once ``2 * max non-affine displacement + |strain change| * reach``
+    since the last build may exceed the skin distance (the affine motion moves
+    two particles a distance ``|d strain| |r_y|`` apart), so no pair within
+    ``max_reduced_gap`` is ever missed.
+
+    Parameters
+    ----------
+    max_reduced_gap : float
+        Interaction range in reduced gap (what the models need).
+    skin : float
+        Extra reduced gap kept in the candidate list.
+
+    Attributes
+    ----------
+    builds : int
+        Number of full cell-list searches so far.
+    """
+
+    def __init__(self, max_reduced_gap: float, skin: float = 0.2) -> None:
+        if skin < 0:
+            raise ValueError(f"neighbour skin must be >= 0, got {skin}")
+        self.max_reduced_gap = float(max_reduced_gap)
+        self.skin = float(skin)
+        self.builds = 0
+        self._candidates: Pairs | None = None
+        self._travel = 0.0  # bound on the relative displacement since the build [a]
+
+    def moved(self, max_nonaffine_displacement: float, strain_change: float, reach: float) -> None:
+        """Record a step: largest non-affine displacement [a], strain increment, pair reach [a]."""
+        self._travel += 2.0 * max_nonaffine_displacement + abs(strain_change) * reach
+
+    def invalidate(self) -> None:
+        """Force a full search at the next :meth:`pairs` (e.g. after positions were edited)."""
+        self._candidates = None
+
+    def pairs(self, positions: np.ndarray, radii: np.ndarray, box: LeesEdwardsBox) -> Pairs:
+        """The pair table (candidates with fresh geometry) at the given positions."""
+        # skin distance of the smallest pair: (a_i + a_j) skin / 2 >= min radius * skin
+        skin_distance = float(radii.min()) * self.skin
+        if self._candidates is None or self._travel >= skin_distance:
+            hint = len(self._candidates) if self._candidates is not None else 0
+            self._candidates = find_pairs(
+                positions, radii, box, self.max_reduced_gap + self.skin, capacity_hint=hint
+            )
+            self._travel = 0.0
+            self.builds += 1
+            return self._candidates
+        c = self._candidates
+        separation, distance, normal, gap, reduced_gap, image = _candidate_geometry(
+            c.i, c.j, positions, radii, box.lx, box.ly, box.offset
+        )
+        return Pairs(c.i, c.j, c.keys, separation, distance, normal, gap, reduced_gap, image)
 
 
 def make_pairs(

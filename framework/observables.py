@@ -15,7 +15,8 @@ Scalar keys of :attr:`Snapshot.scalars` (stresses in sigma0, rates in gd0):
 ``pressure_2d``           -(sigma_xx + sigma_yy) / 2
 ``pressure_contact``      the contact part of ``pressure``
 ``Z, Z_mu``               2 contacts / N, 2 frictional contacts / N
-``n_contacts`` ...        numbers of pairs, contacts, frictional and sliding contacts
+``n_pairs`` ...           numbers of pairs within the interaction range (lubrication
+                          cutoff, or contact), contacts, frictional and sliding contacts
 ``max_overlap``           max d / a_bar over pairs (= -xi_min when overlapping)
 ``min_reduced_gap``       xi_min over the pair table
 ``max_stretch``           max |zeta| [a]
@@ -123,7 +124,7 @@ def sample_scalars(sim: Simulation, contacts: ContactView, extra: dict[str, floa
         pressure=-(sxx + syy) / 3.0,
         pressure_2d=-(sxx + syy) / 2.0,
         pressure_contact=-float(contact_part[0, 0] + contact_part[1, 1]) / 3.0,
-        n_pairs=float(len(sim.pairs)),
+        n_pairs=float(np.count_nonzero(sim.pairs.reduced_gap < sim.interaction_range)),
         n_contacts=float(len(contacts)),
         n_frictional=float(np.count_nonzero(contacts.frictional)),
         n_sliding=float(np.count_nonzero(contacts.sliding)),

@@ -30,7 +30,7 @@ from framework.dynamics import EinsteinConvention, Motion, einstein_viscosity, s
 from framework.errors import InstabilityError, LoopdemError
 from framework.forces import Evaluation, ForceModel
 from framework.integrators import Euler, Integrator, StepRule
-from framework.neighbours import Pairs, find_pairs
+from framework.neighbours import NeighbourList, Pairs
 from framework.observer import Observer, RunSummary
 from framework.resistance import ResistanceSolver
 from framework.snapshot import Snapshot
@@ -67,9 +67,10 @@ class Simulation:
         Largest overlap d / a_bar before the run stops as unstable (§8.4).
     solver_backend : str
         Sparse backend of :class:`~framework.resistance.ResistanceSolver`.
-    pattern_skin : float
-        Extra reduced gap kept in the pair table when a model adds pair
-        resistance, so the sparse pattern stays valid for many steps.
+    neighbour_skin : float
+        Extra reduced gap of the Verlet list (:class:`~framework.neighbours.NeighbourList`);
+        the sparse pattern of R_FU is built from the same candidates, so it
+        stays valid for as long as the list.
 
     Examples
     --------
@@ -97,7 +98,7 @@ class Simulation:
         einstein: EinsteinConvention = "none",
         overlap_limit: float = 0.1,
         solver_backend: str = "superlu",
-        pattern_skin: float = 0.2,
+        neighbour_skin: float = 0.2,
     ) -> None:
         if not stress_volume_thickness > 0:
             raise ValueError(f"stress_volume_thickness must be > 0, got {stress_volume_thickness}")
@@ -125,8 +126,8 @@ class Simulation:
         )
         self.overlap_limit = float(overlap_limit)
         self.solver = ResistanceSolver(state.n_particles, solver_backend)
-        skin = pattern_skin if any(m.adds_pair_resistance for m in self.models) else 0.0
-        self.search_reduced_gap = max([m.reduced_gap_range for m in self.models] + [0.0]) + skin
+        self.interaction_range = max([m.reduced_gap_range for m in self.models] + [0.0])
+        self.neighbours = NeighbourList(self.interaction_range, neighbour_skin)
         self.last_dt = 0.0
         #: folder where observers write their files (set by the builder / CLI)
         self.output_dir: Path | None = None
@@ -173,13 +174,7 @@ class Simulation:
                 f"non-finite positions at step {state.step} (strain {state.strain:.6g}): the "
                 "integration blew up; lower disp_max or use a smaller fixed_dt"
             )
-        self._pairs = find_pairs(
-            state.positions,
-            state.radii,
-            state.box,
-            self.search_reduced_gap,
-            capacity_hint=len(self._pairs) + 16 if self._pairs is not None else 0,
-        )
+        self._pairs = self.neighbours.pairs(state.positions, state.radii, state.box)
         if self.contact_model is not None:
             self.contact_model.update_contacts(state, self._pairs)
         self._evaluation = None
@@ -258,12 +253,18 @@ class Simulation:
         velocity = motion.velocity[:, :2].copy()
         velocity[:, 0] += rate * state.positions[:, 1]
         state.positions = state.positions + velocity * dt
+        self.record_travel(self.max_speed(motion) * dt, rate * dt)
         unwrapped = state.positions.copy()
         state.box.wrap(state.positions)
         state.angles = state.angles + (motion.velocity[:, 2] - 0.5 * rate) * dt
         self._evaluation = None
         self._motion = None
         return unwrapped
+
+    def record_travel(self, max_nonaffine_displacement: float, strain_change: float) -> None:
+        """Tell the neighbour list how far particles moved (for its rebuild rule)."""
+        reach = 2.0 * float(self.state.radii.max()) * (1.0 + 0.5 * self.neighbours.max_reduced_gap)
+        self.neighbours.moved(max_nonaffine_displacement, strain_change, reach)
 
     # --- running --------------------------------------------------------------------
     def step(self, strain_left: float = math.inf, time_left: float = math.inf) -> float:

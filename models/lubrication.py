@@ -1,0 +1,161 @@
+"""Regularised pairwise lubrication (PHYSICS.md §4): squeeze, shear and pump modes.
+
+The model adds, for every pair with ``0 < xi < cutoff_gap``, the 6x6 block of
+R_FU, the strain forcing R_FE:E (a rate-proportional source named
+``"lubrication"``) and the strain stresslet R_SE:E (its direct stress); the
+stresslet -R_SU.V of any velocity field is :meth:`Lubrication.induced_stress`.
+Pairs in contact (``xi <= 0``) carry no lubrication: the contact dashpot takes
+over (§6.2). The per-pair numbers come from the pure kernels of
+:mod:`models.lubrication_kernels`; this module is the loop over pairs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numba import njit
+
+from framework.forces import Evaluation, ForceModel, Source
+from models.lubrication_kernels import (
+    N_PAIR_COEFFICIENTS,
+    lubrication_coefficients,
+    lubrication_model_flag,
+    pair_resistance_block,
+    rotation_stresslet_flag,
+    shear_forces_torques,
+    shear_strain_stresslets,
+    velocity_stresslets,
+)
+
+
+@njit(cache=True)
+def _lubrication_system(i, j, normal, reduced_gap, radii, regularization, model, n_particles):
+    m = len(i)
+    coefficients = np.empty((m, N_PAIR_COEFFICIENTS))
+    blocks = np.empty((m, 6, 6))
+    forcing = np.zeros((n_particles, 3))
+    stress = np.zeros((2, 2))
+    pair_out = np.empty((2, 3))
+    for c in range(m):
+        a, b = i[c], j[c]
+        nx, ny = normal[c, 0], normal[c, 1]
+        lubrication_coefficients(radii[a], radii[b], reduced_gap[c], regularization, model,
+                                 coefficients[c])  # fmt: skip
+        pair_resistance_block(coefficients[c], nx, ny, blocks[c])
+        shear_forces_torques(coefficients[c], nx, ny, 1.0, pair_out)
+        for k in range(3):
+            forcing[a, k] += pair_out[0, k]
+            forcing[b, k] += pair_out[1, k]
+        shear_strain_stresslets(coefficients[c], nx, ny, 1.0, pair_out)
+        stress[0, 0] += pair_out[0, 0] + pair_out[1, 0]
+        stress[0, 1] += pair_out[0, 1] + pair_out[1, 1]
+        stress[1, 1] += pair_out[0, 2] + pair_out[1, 2]
+    stress[1, 0] = stress[0, 1]
+    return coefficients, blocks, forcing, stress
+
+
+@njit(cache=True)
+def _velocity_stress(i, j, normal, coefficients, velocity, rotation_stresslet):
+    stress = np.zeros((2, 2))
+    pair_out = np.empty((2, 3))
+    for c in range(len(i)):
+        velocity_stresslets(coefficients[c], normal[c, 0], normal[c, 1], velocity[i[c]],
+                            velocity[j[c]], rotation_stresslet, pair_out)  # fmt: skip
+        stress[0, 0] += pair_out[0, 0] + pair_out[1, 0]
+        stress[0, 1] += pair_out[0, 1] + pair_out[1, 1]
+        stress[1, 1] += pair_out[0, 2] + pair_out[1, 2]
+    stress[1, 0] = stress[0, 1]
+    return stress
+
+
+@dataclass(frozen=True)
+class LubricationProducts:
+    """Per-evaluation lubrication data: active pair rows and their coefficients."""
+
+    pair_index: np.ndarray
+    coefficients: np.ndarray
+
+
+class Lubrication(ForceModel):
+    r"""Pairwise lubrication, leading singular terms, regularised at contact.
+
+    With ``eps = xi + delta_L`` the X functions (squeeze) carry ``1/eps`` and
+    the Y functions (shear, pump) ``ln(1/eps)``; Jeffrey & Onishi's
+    lambda-dependent coefficients (PHYSICS.md §4.2–4.3). Active for
+    ``0 < xi < cutoff_gap``.
+
+    Parameters
+    ----------
+    regularization : float
+        delta_L [dimensionless] (LF_DEM ``lub_reduce_parameter``, default 1e-3).
+    cutoff_gap : float
+        xi_max, the reduced gap beyond which lubrication is off (default 0.5).
+    mode : {"tangential", "normal"}
+        ``"tangential"``: squeeze, shear and pump modes; ``"normal"``: XA, XG, XM only.
+    rotation_stresslet : {"jeffrey", "lfdem"}
+        Coefficients of the rotational stresslet terms: Jeffrey's YH (default,
+        reciprocal) or LF_DEM's YM (to reproduce LF_DEM numbers; §4.4).
+
+    Examples
+    --------
+    >>> Lubrication().reduced_gap_range
+    0.5
+    """
+
+    name = "lubrication"
+    adds_pair_resistance = True
+
+    def __init__(
+        self,
+        regularization: float = 1e-3,
+        cutoff_gap: float = 0.5,
+        mode: Literal["tangential", "normal"] = "tangential",
+        rotation_stresslet: Literal["jeffrey", "lfdem"] = "jeffrey",
+    ) -> None:
+        if not 0 < regularization < 1:
+            raise ValueError(f"lubrication regularization must be in (0, 1), got {regularization}")
+        if not 0 < cutoff_gap < 1:
+            raise ValueError(f"lubrication cutoff_gap must be in (0, 1), got {cutoff_gap}")
+        self.regularization = float(regularization)
+        self.cutoff_gap = float(cutoff_gap)
+        self.reduced_gap_range = self.cutoff_gap
+        self.mode = mode
+        self.rotation_stresslet = rotation_stresslet
+        self._mode_flag = lubrication_model_flag(mode)
+        self._rotation_flag = rotation_stresslet_flag(rotation_stresslet)
+
+    def contribute(self, evaluation: Evaluation) -> None:
+        """Add pair blocks, the strain forcing and the strain stresslet of active pairs."""
+        pairs = evaluation.pairs
+        xi = pairs.reduced_gap
+        index = np.flatnonzero((xi > 0.0) & (xi < self.cutoff_gap))
+        n = evaluation.state.n_particles
+        coefficients, blocks, forcing, stress = _lubrication_system(
+            pairs.i[index],
+            pairs.j[index],
+            pairs.normal[index],
+            xi[index],
+            evaluation.state.radii,
+            self.regularization,
+            self._mode_flag,
+            n,
+        )
+        evaluation.products[self.name] = LubricationProducts(index, coefficients)
+        evaluation.add_pair_blocks(index, blocks)
+        evaluation.add_source("lubrication", Source(forcing, stress, rate_proportional=True))
+
+    def induced_stress(self, evaluation: Evaluation, velocity: np.ndarray) -> np.ndarray:
+        """Stresslet sum -R_SU . V over active pairs [F0 a]."""
+        products = evaluation.products[self.name]
+        assert isinstance(products, LubricationProducts)
+        pairs, index = evaluation.pairs, products.pair_index
+        return _velocity_stress(
+            pairs.i[index],
+            pairs.j[index],
+            pairs.normal[index],
+            products.coefficients,
+            np.ascontiguousarray(velocity),
+            self._rotation_flag,
+        )
