@@ -120,7 +120,12 @@ def test_custom_observer_by_import_path(tmp_path, monkeypatch):
     scene = parse_scene(
         edited(
             "observers.0",
-            {"type": "custom", "path": "my_watchers:Count", "every": 0.002, "options": {"label": "y"}},
+            {
+                "type": "custom",
+                "path": "my_watchers:Count",
+                "every": 0.002,
+                "options": {"label": "y"},
+            },
         )
     )
     sim = build_simulation(scene)
@@ -135,7 +140,9 @@ def test_resolved_scene_round_trips():
     assert again == scene
 
 
-@pytest.mark.parametrize("name", ["quickstart.yaml", "tests/contact_only.yaml", "tests/frictionless.yaml"])
+@pytest.mark.parametrize(
+    "name", ["quickstart.yaml", "tests/contact_only.yaml", "tests/frictionless.yaml"]
+)
 def test_shipped_scenes_validate(name):
     load_scene(CONFIGS / name)
 
