@@ -105,7 +105,6 @@ def lubricated_sim(n, area_fraction, seed, control, contacts=True, rotation="jef
 
 def assemble_dense(sim):
     evaluation = sim.evaluation()
-    n = sim.state.n_particles
     dense = np.diag(evaluation.drag.ravel())
     for index, blocks in zip(evaluation.pair_index, evaluation.pair_blocks, strict=True):
         for row, block in zip(index, blocks, strict=True):
