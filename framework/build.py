@@ -20,12 +20,10 @@ from framework.config import (
     CriticalLoadConfig,
     CustomObserverConfig,
     LinearSpringContactConfig,
-    LoopsObserverConfig,
     LubricationConfig,
     ModelConfig,
     ObserverConfig,
     RateControlConfig,
-    RheologyObserverConfig,
     SceneConfig,
     StokesDragConfig,
 )
@@ -140,18 +138,14 @@ def import_object(path: str, what: str) -> Any:
 
 
 def build_observer(config: ObserverConfig, position: int) -> Observer:
-    """One observer from its config."""
+    """One observer from its config (every field but ``type`` becomes a keyword argument)."""
     where = f"observers.{position}"
-    options: dict[str, Any] = {"every": config.every}
     if isinstance(config, CustomObserverConfig):
         cls = import_object(config.path, f"{where}.path")
-        options.update(config.options)
+        options: dict[str, Any] = {"every": config.every, **config.options}
     else:
         cls = import_object(BUILTIN_OBSERVERS[config.type], where)
-        if isinstance(config, LoopsObserverConfig):
-            options.update(max_order=config.max_order, method=config.method)
-        elif not isinstance(config, RheologyObserverConfig):
-            raise ConfigError(f"{where}: unknown observer {config!r}")
+        options = config.model_dump(exclude={"type"})
     if not (isinstance(cls, type) and issubclass(cls, Observer)):
         raise ConfigError(f"{where}: {cls!r} is not a subclass of framework.observer.Observer")
     try:
