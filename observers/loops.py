@@ -26,9 +26,12 @@ The set of loops therefore does not depend on any processing order.
 into two paths between ``x`` and ``y`` of lengths ``p + q = l`` with ``p, q >= 2``;
 each path closes with ``c`` into a cycle of length ``p + 1 < l`` or ``q + 1 < l``.
 Every edge of ``C`` lies on one of the two, so ``g(e) < l`` for all ``e`` in ``C``.
-(The same argument shows a loop is *isometric*: no shortcut between two of its
-nodes exists, or the shortcut closes a shorter cycle with either arc.)
-``tests/test_loops.py`` checks both statements against a brute-force enumeration.
+More generally a loop is *isometric* (the graph distance of any two of its nodes
+is their distance along it): a shorter path between two nodes of ``C`` contains a
+piece that leaves ``C`` once and is shorter than the arc between its ends, and
+that piece closes a cycle shorter than ``l`` with either arc. A chord is the case
+of a one-edge piece. ``tests/test_loops.py`` checks the equivalence, the absence
+of chords and the isometry against a brute-force enumeration.
 
 Edge attribution: an edge on ``k`` loops carries ``1/k`` (``k = 2`` is the seed's
 planar "shared edge", its 0.5); ``n_l`` is the sum over loops of order ``l`` of the
@@ -42,7 +45,9 @@ The three methods
     The rule above, exact: a bounded breadth-first search per edge finds ``g(e)``
     and all shortest cycles through it (:mod:`observers.loop_kernels`). Bridges
     (from rustworkx) lie on no cycle and are skipped, so trees and dangling chains
-    cost nothing.
+    cost nothing. The cycle rank ``m - n + c`` comes from rustworkx's connected
+    components; it equals ``len(rustworkx.cycle_basis(graph, root))`` (tested),
+    which costs as much as the whole decomposition and is not called.
 ``"cycle_basis"``
     The cycles of order ``<= max_order`` of a minimum cycle basis: chordless cycles
     sorted by length (ties by their canonical node sequence), each kept when it is
@@ -331,6 +336,15 @@ def _take_packed(
     return values[np.repeat(offsets[selection], lengths) + slot], new_offsets
 
 
+def _padded_rows(nodes: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
+    """Packed cycles as rows of ``width`` nodes, ``-1`` beyond each cycle's end."""
+    lengths = np.diff(offsets)
+    padded = np.full((len(lengths), width), -1, dtype=np.int64)
+    rows = np.repeat(np.arange(len(lengths)), lengths)
+    padded[rows, np.arange(len(nodes)) - np.repeat(offsets[:-1], lengths)] = nodes
+    return padded
+
+
 def _sorted_canonical(
     nodes: np.ndarray, edges: np.ndarray, offsets: np.ndarray, max_order: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -342,11 +356,9 @@ def _sorted_canonical(
     nodes = nodes.copy()
     edges = edges.copy()
     canonicalise_cycles(nodes, edges, offsets)
-    lengths = np.diff(offsets)
-    padded = np.full((len(lengths), max_order), -1, dtype=np.int64)
-    rows = np.repeat(np.arange(len(lengths)), lengths)
-    padded[rows, np.arange(len(nodes)) - np.repeat(offsets[:-1], lengths)] = nodes
-    order = np.lexsort(tuple(padded[:, t] for t in range(max_order - 1, -1, -1)) + (lengths,))
+    padded = _padded_rows(nodes, offsets, max_order)
+    columns_last_first = tuple(padded[:, t] for t in range(max_order - 1, -1, -1))
+    order = np.lexsort(columns_last_first + (np.diff(offsets),))
     nodes, new_offsets = _take_packed(nodes, offsets, order)
     edges, _ = _take_packed(edges, offsets, order)
     return nodes, edges, new_offsets, padded[order]
@@ -357,7 +369,7 @@ def _bridge_mask(graph: rx.PyGraph, n_nodes: int, edge_keys: np.ndarray) -> np.n
     bridges = rx.bridges(graph)
     mask = np.zeros(len(edge_keys), dtype=bool)
     if bridges:
-        pairs = np.array(sorted(bridges), dtype=np.int64)
+        pairs = np.array(list(bridges), dtype=np.int64)
         keys = pairs.min(axis=1) * n_nodes + pairs.max(axis=1)
         mask[np.searchsorted(edge_keys, keys)] = True
     return mask
@@ -493,10 +505,7 @@ def _face_loops(
     short = np.flatnonzero(bounded & (lengths >= 3) & (lengths <= max_order))
     nodes, short_offsets = _take_packed(nodes, offsets, short)
     edges, _ = _take_packed(edges, offsets, short)
-    short_lengths = np.diff(short_offsets)
-    padded = np.full((len(short), max_order), -1, dtype=np.int64)
-    rows = np.repeat(np.arange(len(short)), short_lengths)
-    padded[rows, np.arange(len(nodes)) - np.repeat(short_offsets[:-1], short_lengths)] = nodes
+    padded = _padded_rows(nodes, short_offsets, max_order)
     padded.sort(axis=1)
     repeated = ((padded[:, 1:] == padded[:, :-1]) & (padded[:, 1:] >= 0)).any(axis=1)
     simple = np.flatnonzero(~repeated)
@@ -611,7 +620,7 @@ def decompose(
     graph.extend_from_edge_list(list(zip(edge_u.tolist(), edge_v.tolist(), strict=True)))
     cycle_rank = n_edges - n_nodes + rx.number_connected_components(graph)
 
-    if method == "faces":
+    if canonical_separations is not None:  # method "faces"
         blocks = _block_labels(graph, n_nodes, edge_keys)
         loop_nodes, loop_edges, loop_offsets = _face_loops(
             n_nodes, canonical, canonical_separations, blocks, max_order

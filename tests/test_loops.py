@@ -278,9 +278,13 @@ def test_paper_equals_oracle_on_random_graphs(graph, max_order):
     np.testing.assert_allclose(d.loop_number, n_l, rtol=1e-12, atol=1e-12)
     # loops never have chords
     adjacency = {frozenset(map(int, e)) for e in edges}
+    distance = dict(nx.all_pairs_shortest_path_length(nx.Graph(list(map(tuple, edges.tolist())))))
     for c in literal:
         chords = {frozenset((a, b)) for a in c for b in c if a != b} & adjacency
         assert chords == cycle_edges(c)
+        for s, a in enumerate(c):  # isometric: graph distance = distance along the loop
+            for t, b in enumerate(c):
+                assert distance[a][b] == min(abs(s - t), len(c) - abs(s - t))
     # identities: sum_l l n_l = edges on loops; attribution sums to one per loop edge
     orders = np.arange(3, max_order + 1)
     assert np.sum(orders * d.loop_number) == pytest.approx(d.n_loop_edges, abs=1e-9)
@@ -336,6 +340,10 @@ def test_paper_equals_oracle_on_disk_packings(seed):
         assert loop_set(d) == literal
         np.testing.assert_allclose(d.loop_number, n_l, rtol=1e-12)
         assert np.sum(d.orders * d.loop_number) == pytest.approx(d.n_loop_edges)
+        # three touching disks enclose nothing: every triangle is a face and a basis cycle
+        for method in ("faces", "cycle_basis"):
+            other = decompose(36, edges, positions=x, box=box, method=method)
+            assert other.loop_count[0] == d.loop_count[0]
 
 
 # ---------------------------------------------------------------------------------
