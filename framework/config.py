@@ -167,7 +167,9 @@ class RunConfig(_Strict):
     strain: float | None = Field(None, gt=0.0, description="strain to run")
     time: float | None = Field(None, gt=0.0, description="time to run [1/gd0]")
     overlap_limit: float = Field(0.1, gt=0.0, le=1.0, description="stop when d/a_bar exceeds it")
-    solver: Literal["superlu"] = "superlu"
+    solver: Literal["auto", "cholmod", "superlu"] = Field(
+        "auto", description="sparse backend: CHOLMOD (cvxopt) when installed, else SuperLU"
+    )
 
     @model_validator(mode="after")
     def _length(self) -> RunConfig:

@@ -10,10 +10,18 @@ a numba kernel. The pattern is built from a *candidate* pair table (all pairs
 within the interaction range plus a skin), and reused — including the symbolic
 factorisation where the backend allows it — for as long as every pair that
 carries a block is in it.
+
+Backends (measured in ``benchmarks/solvers.py``): ``"cholmod"`` — CHOLMOD
+through cvxopt's wheel, supernodal Cholesky with the symbolic analysis done
+once per pattern and only the numeric factorisation each step; ``"superlu"`` —
+scipy's SuperLU tuned for SPD input (MMD_AT_PLUS_A ordering, symmetric mode,
+no pivoting threshold), which needs nothing extra. ``"auto"`` picks CHOLMOD when
+cvxopt is installed and falls back to SuperLU with a warning otherwise.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,6 +159,79 @@ def _assemble(
                 data[diagonal_base[pj] + a * diagonal_stride[pj] + b] += blocks[c, 3 + a, 3 + b]
 
 
+def cholmod_available() -> bool:
+    """Whether the CHOLMOD backend (cvxopt) can be imported."""
+    try:
+        import cvxopt.cholmod  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class _SuperLU:
+    """SuperLU on the full symmetric matrix; no reusable symbolic step in scipy."""
+
+    def __init__(self, pattern: SparsePattern, n_rows: int) -> None:
+        self.pattern = pattern
+        self.n_rows = n_rows
+
+    def factor_and_solve(self, data: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        # the matrix is symmetric, so its CSR arrays are also its CSC arrays
+        matrix = sp.csc_matrix(
+            (data, self.pattern.indices, self.pattern.indptr), shape=(self.n_rows, self.n_rows)
+        )
+        try:
+            factor = spla.splu(
+                matrix,
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError as error:
+            raise SolverError(
+                f"the resistance matrix could not be factorised ({error}); check for "
+                "non-positive drag or non-finite lubrication coefficients"
+            ) from error
+        return np.asarray(factor.solve(np.ascontiguousarray(rhs)))
+
+
+class _Cholmod:
+    """CHOLMOD (cvxopt): symbolic analysis once per pattern, numeric factorisation per step."""
+
+    def __init__(self, pattern: SparsePattern, n_rows: int) -> None:
+        import cvxopt
+        import cvxopt.cholmod
+
+        self._cvxopt = cvxopt
+        self._cholmod = cvxopt.cholmod
+        row_of_entry = np.repeat(np.arange(n_rows), np.diff(pattern.indptr))
+        lower = pattern.indices >= row_of_entry  # lower triangle, column-major = CSR upper rows
+        self.lower_positions = np.flatnonzero(lower)
+        rows = pattern.indices[lower].astype(np.int64)
+        cols = row_of_entry[lower]
+        self.matrix = cvxopt.spmatrix(
+            np.ones(len(rows)), rows.tolist(), cols.tolist(), (n_rows, n_rows)
+        )
+        # cvxopt stores column-major; our triplets are already in that order
+        if not np.array_equal(np.array(self.matrix.I, dtype=np.int64).ravel(), rows):
+            raise SolverError("internal error: CHOLMOD pattern is not in column-major order")
+        self.factor = cvxopt.cholmod.symbolic(self.matrix, uplo="L")
+
+    def factor_and_solve(self, data: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        cvxopt = self._cvxopt
+        self.matrix.V = cvxopt.matrix(np.ascontiguousarray(data[self.lower_positions]))
+        try:
+            self._cholmod.numeric(self.matrix, self.factor)
+        except ArithmeticError as error:
+            raise SolverError(
+                f"the resistance matrix is not positive definite (CHOLMOD: {error}); check "
+                "for non-positive drag or non-finite lubrication coefficients"
+            ) from error
+        solution = cvxopt.matrix(np.asfortranarray(rhs))
+        self._cholmod.solve(self.factor, solution)
+        return np.array(solution)
+
+
 class ResistanceSolver:
     """Solve ``R_FU V = F`` for several right-hand sides with one factorisation.
 
@@ -158,9 +239,10 @@ class ResistanceSolver:
     ----------
     n_particles : int
         N.
-    backend : {"superlu"}
-        Sparse factorisation backend (SuperLU tuned for SPD input:
-        MMD_AT_PLUS_A ordering, symmetric mode, no pivoting threshold).
+    backend : {"auto", "cholmod", "superlu"}
+        Sparse factorisation backend (module docstring). ``"auto"`` falls back
+        to SuperLU with a warning when cvxopt is missing; asking for
+        ``"cholmod"`` without cvxopt is an error naming the fix.
 
     Attributes
     ----------
@@ -168,13 +250,27 @@ class ResistanceSolver:
         Work done so far.
     """
 
-    def __init__(self, n_particles: int, backend: str = "superlu") -> None:
-        if backend != "superlu":
-            raise ValueError(f"unknown solver backend {backend!r}; available: 'superlu'")
+    def __init__(self, n_particles: int, backend: str = "auto") -> None:
+        if backend not in ("auto", "cholmod", "superlu"):
+            raise ValueError(
+                f"unknown solver backend {backend!r}; choose 'auto', 'cholmod' or 'superlu'"
+            )
+        if backend != "superlu" and not cholmod_available():
+            if backend == "cholmod":
+                raise ValueError(
+                    "solver backend 'cholmod' needs cvxopt: pip install cvxopt "
+                    "(or loopdem[fast]), or choose 'superlu'"
+                )
+            warnings.warn(
+                "cvxopt is not installed: the resistance solver falls back to SuperLU "
+                "(about 2x slower); pip install cvxopt for CHOLMOD",
+                stacklevel=2,
+            )
         self.n_particles = n_particles
-        self.backend = backend
+        self.backend = "superlu" if backend == "superlu" or not cholmod_available() else "cholmod"
         self.counters = SolverCounters()
         self.pattern: SparsePattern | None = None
+        self._factorizer: _SuperLU | _Cholmod | None = None
 
     def solve(
         self,
@@ -215,8 +311,13 @@ class ResistanceSolver:
         if not self._pattern_covers(keys):
             self.pattern = build_pattern(n, candidate_i, candidate_j)
             self.counters.pattern_builds += 1
-        pattern = self.pattern
-        assert pattern is not None
+            if self.backend == "cholmod":
+                self._factorizer = _Cholmod(self.pattern, 3 * n)
+                self.counters.symbolic_analyses += 1
+            else:
+                self._factorizer = _SuperLU(self.pattern, 3 * n)
+        pattern, factorizer = self.pattern, self._factorizer
+        assert pattern is not None and factorizer is not None
         pattern_pair = np.searchsorted(pattern.keys, keys)
         data = np.zeros(pattern.nnz)
         _assemble(
@@ -234,23 +335,8 @@ class ResistanceSolver:
             pattern.lower_stride,
         )
         self.counters.sparse_assemblies += 1
-        # the matrix is symmetric, so its CSR arrays are also its CSC arrays
-        matrix = sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=(3 * n, 3 * n))
-        try:
-            factor = spla.splu(
-                matrix,
-                permc_spec="MMD_AT_PLUS_A",
-                diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True},
-            )
-        except RuntimeError as error:
-            raise SolverError(
-                f"the resistance matrix could not be factorised ({error}); check for "
-                "non-positive drag or non-finite lubrication coefficients"
-            ) from error
+        solution = factorizer.factor_and_solve(data, rhs.reshape(3 * n, -1))
         self.counters.factorizations += 1
-        flat = rhs.reshape(3 * n, -1)
-        solution = factor.solve(np.ascontiguousarray(flat))
         if not np.all(np.isfinite(solution)):
             raise SolverError("the resistance solve produced non-finite velocities")
         return solution.reshape(rhs.shape)

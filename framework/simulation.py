@@ -97,7 +97,7 @@ class Simulation:
         stress_volume_thickness: float = 1.0,
         einstein: EinsteinConvention = "none",
         overlap_limit: float = 0.1,
-        solver_backend: str = "superlu",
+        solver_backend: str = "auto",
         neighbour_skin: float = 0.2,
     ) -> None:
         if not stress_volume_thickness > 0:
