@@ -8,7 +8,7 @@ surface gaps (a frictional network of that degree made of the closest contacts),
 and reports:
 
 - the time per snapshot of :func:`observers.loops.decompose` for each method
-  (median over repeats, after a warm-up call that loads the numba cache), and of
+  (best of several calls, after a warm-up call that loads the numba cache), and of
   the whole :class:`observers.loops.Loops` observer (``"paper"``) on a Snapshot;
 - ``n_3 .. n_8`` per particle from the three methods on the same networks.
 
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 from pathlib import Path
 
@@ -193,14 +192,19 @@ def snapshot_of(x: np.ndarray, side: float, edges: np.ndarray, separations: np.n
     )
 
 
-def median_seconds(repeats: int, function, *args, **kwargs) -> float:
+def best_seconds(repeats: int, function, *args, **kwargs) -> float:
+    """Shortest of ``repeats`` timed calls after a warm-up call [s].
+
+    The minimum, not the median: the two cores are shared with other work, and the
+    least disturbed call measures the cost of the method itself.
+    """
     function(*args, **kwargs)  # warm-up: numba cache, allocations
     samples = []
     for _ in range(repeats):
         start = time.perf_counter()
         function(*args, **kwargs)
         samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
+    return min(samples)
 
 
 def run(sizes, degrees, repeats: int, figure: Path) -> None:
@@ -213,17 +217,17 @@ def run(sizes, degrees, repeats: int, figure: Path) -> None:
             edges, separations, threshold = closest_contacts(x, radii, side, degree)
             print(f"N={n:6d} degree {degree:.0f}: E={len(edges)}, gap threshold {threshold:+.3f} a")
             for method in METHODS:
-                timings[n, degree, method] = median_seconds(
+                timings[n, degree, method] = best_seconds(
                     repeats, decompose, n, edges, separations=separations, method=method
                 )
                 result = decompose(n, edges, separations=separations, method=method)
                 numbers[n, degree, method] = result.loop_number / n
             snapshot = snapshot_of(x, side, edges, separations)
             observer = Loops(every=0.1)
-            timings[n, degree, "observer"] = median_seconds(repeats, observer.on_sample, snapshot)
+            timings[n, degree, "observer"] = best_seconds(repeats, observer.on_sample, snapshot)
 
     columns = (*METHODS, "observer")
-    print("\ntime per snapshot [ms] (median; observer = Loops.on_sample with 'paper')")
+    print("\ntime per snapshot [ms] (best of repeats; observer = Loops.on_sample, 'paper')")
     print(f"{'N':>6} {'degree':>6} " + " ".join(f"{c:>12}" for c in columns))
     for n in sizes:
         for degree in degrees:
@@ -262,7 +266,7 @@ def _plot(sizes, degrees, timings, numbers, figure: Path) -> None:
     ax_time.text(min(sizes), 21.0, "20 ms target (N=2000, k=4)", fontsize=7, color="grey")
     ax_time.set_xlabel("N (particles)")
     ax_time.set_ylabel("time per snapshot [ms]")
-    ax_time.set_title("decompose() per snapshot (median)")
+    ax_time.set_title("decompose() per snapshot (best of repeats)")
     ax_time.legend(fontsize=7, ncol=3)
     n_largest = max(sizes)
     orders = np.arange(3, 9)

@@ -37,7 +37,7 @@ def shortest_cycles_through_edges(
     edge_v: np.ndarray,
     edge_active: np.ndarray,
     max_order: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every shortest cycle through every edge, kept when its length is ``<= max_order``.
 
     For each active edge ``e = (u, v)`` a breadth-first search from ``u`` in the graph
@@ -63,15 +63,13 @@ def shortest_cycles_through_edges(
 
     Returns
     -------
-    girth : (E,) int64
-        Length of the shortest cycle through each edge, 0 when it is longer than
-        ``max_order`` or absent.
     cycle_nodes, cycle_edges : int64
         The loops, packed (see the module docstring).
     cycle_offsets : int64
         Start of each loop in the packed arrays, plus the total at the end.
     """
     n_edges = len(edge_u)
+    # length of the shortest cycle through each edge searched so far (0: none <= max_order)
     girth = np.zeros(n_edges, dtype=np.int64)
     dist = np.zeros(n_nodes, dtype=np.int64)
     stamp = np.full(n_nodes, -1, dtype=np.int64)
@@ -161,7 +159,6 @@ def shortest_cycles_through_edges(
             if not advanced:
                 depth -= 1
     return (
-        girth,
         cycle_nodes[:n_slots].copy(),
         cycle_edges[:n_slots].copy(),
         cycle_offsets[: n_cycles + 1].copy(),

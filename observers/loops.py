@@ -640,7 +640,7 @@ def decompose(
         if method == "paper":
             active = np.zeros(n_edges, dtype=bool)
             active[on_cycles] = True
-            _, loop_nodes, loop_edges, loop_offsets = shortest_cycles_through_edges(
+            loop_nodes, loop_edges, loop_offsets = shortest_cycles_through_edges(
                 n_nodes, indptr, neighbour, neighbour_edge, edge_u, edge_v, active, max_order
             )
         else:
