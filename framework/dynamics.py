@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from time import perf_counter
 from typing import Literal
 
 import numpy as np
@@ -19,6 +20,7 @@ from framework.control import Control
 from framework.errors import InstabilityError
 from framework.forces import Evaluation, ForceModel
 from framework.resistance import ResistanceSolver
+from framework.timing import Timers
 from framework.units import SOLVENT_VISCOSITY
 
 EinsteinConvention = Literal["none", "consistent", "literal_2d"]
@@ -84,6 +86,7 @@ def solve_motion(
     control: Control,
     stress_volume: float,
     einstein: float = 0.0,
+    timers: Timers | None = None,
 ) -> Motion:
     """Velocities and stress of the configuration in ``evaluation``.
 
@@ -101,9 +104,15 @@ def solve_motion(
         V = lx ly thickness [a^3].
     einstein : float
         One-body viscosity increment (see :func:`einstein_viscosity`).
+    timers : Timers, optional
+        Where to account the time of each model (``model:<name>``) and of the
+        stress composition (``stress``).
     """
+    timers = timers if timers is not None else Timers()
     for model in models:
+        started = perf_counter()
         model.contribute(evaluation)
+        timers.add(f"model:{model.name}", perf_counter() - started)
     if not np.all(evaluation.drag > 0):
         raise ValueError(
             "the resistance diagonal is not positive: a scene needs the stokes_drag model"
@@ -119,6 +128,7 @@ def solve_motion(
     else:
         solution = np.zeros((n, 3, 0))
 
+    started = perf_counter()
     solvent = 2.0 * SOLVENT_VISCOSITY * UNIT_STRAIN_RATE
     per_source: dict[str, np.ndarray] = {}
     per_unit_rate = solvent * (1.0 + einstein)
@@ -147,4 +157,5 @@ def solve_motion(
         scale = shear_rate if source.rate_proportional else 1.0
         velocity += scale * solution[:, :, column]
         parts[name] = scale * per_source[name]
+    timers.add("stress", perf_counter() - started)
     return Motion(shear_rate, velocity, parts, rate_independent, per_unit_rate)

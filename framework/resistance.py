@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from time import perf_counter
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,6 +31,7 @@ import scipy.sparse.linalg as spla
 from numba import njit
 
 from framework.errors import SolverError
+from framework.timing import Timers
 
 
 @dataclass
@@ -175,13 +177,13 @@ class _SuperLU:
         self.pattern = pattern
         self.n_rows = n_rows
 
-    def factor_and_solve(self, data: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    def factor(self, data: np.ndarray) -> None:
         # the matrix is symmetric, so its CSR arrays are also its CSC arrays
         matrix = sp.csc_matrix(
             (data, self.pattern.indices, self.pattern.indptr), shape=(self.n_rows, self.n_rows)
         )
         try:
-            factor = spla.splu(
+            self._factor = spla.splu(
                 matrix,
                 permc_spec="MMD_AT_PLUS_A",
                 diag_pivot_thresh=0.0,
@@ -192,7 +194,9 @@ class _SuperLU:
                 f"the resistance matrix could not be factorised ({error}); check for "
                 "non-positive drag or non-finite lubrication coefficients"
             ) from error
-        return np.asarray(factor.solve(np.ascontiguousarray(rhs)))
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        return np.asarray(self._factor.solve(np.ascontiguousarray(rhs)))
 
 
 class _Cholmod:
@@ -215,20 +219,21 @@ class _Cholmod:
         # cvxopt stores column-major; our triplets are already in that order
         if not np.array_equal(np.array(self.matrix.I, dtype=np.int64).ravel(), rows):
             raise SolverError("internal error: CHOLMOD pattern is not in column-major order")
-        self.factor = cvxopt.cholmod.symbolic(self.matrix, uplo="L")
+        self.symbolic = cvxopt.cholmod.symbolic(self.matrix, uplo="L")
 
-    def factor_and_solve(self, data: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        cvxopt = self._cvxopt
-        self.matrix.V = cvxopt.matrix(np.ascontiguousarray(data[self.lower_positions]))
+    def factor(self, data: np.ndarray) -> None:
+        self.matrix.V = self._cvxopt.matrix(np.ascontiguousarray(data[self.lower_positions]))
         try:
-            self._cholmod.numeric(self.matrix, self.factor)
+            self._cholmod.numeric(self.matrix, self.symbolic)
         except ArithmeticError as error:
             raise SolverError(
                 f"the resistance matrix is not positive definite (CHOLMOD: {error}); check "
                 "for non-positive drag or non-finite lubrication coefficients"
             ) from error
-        solution = cvxopt.matrix(np.asfortranarray(rhs))
-        self._cholmod.solve(self.factor, solution)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        solution = self._cvxopt.matrix(np.asfortranarray(rhs))
+        self._cholmod.solve(self.symbolic, solution)
         return np.array(solution)
 
 
@@ -248,9 +253,13 @@ class ResistanceSolver:
     ----------
     counters : SolverCounters
         Work done so far.
+    timers : Timers
+        Seconds spent in assembly, factorization and solve.
     """
 
-    def __init__(self, n_particles: int, backend: str = "auto") -> None:
+    def __init__(
+        self, n_particles: int, backend: str = "auto", timers: Timers | None = None
+    ) -> None:
         if backend not in ("auto", "cholmod", "superlu"):
             raise ValueError(
                 f"unknown solver backend {backend!r}; choose 'auto', 'cholmod' or 'superlu'"
@@ -269,6 +278,7 @@ class ResistanceSolver:
         self.n_particles = n_particles
         self.backend = "superlu" if backend == "superlu" or not cholmod_available() else "cholmod"
         self.counters = SolverCounters()
+        self.timers = timers if timers is not None else Timers()
         self.pattern: SparsePattern | None = None
         self._factorizer: _SuperLU | _Cholmod | None = None
 
@@ -303,7 +313,10 @@ class ResistanceSolver:
         """
         if not pair_index:
             self.counters.diagonal_solves += 1
-            return rhs / drag[:, :, None]
+            started = perf_counter()
+            solution = rhs / drag[:, :, None]
+            self.timers.add("solve", perf_counter() - started)
+            return solution
         n = self.n_particles
         index = np.concatenate(pair_index)
         blocks = np.concatenate(pair_blocks)
@@ -318,6 +331,7 @@ class ResistanceSolver:
                 self._factorizer = _SuperLU(self.pattern, 3 * n)
         pattern, factorizer = self.pattern, self._factorizer
         assert pattern is not None and factorizer is not None
+        assembly_start = perf_counter()
         pattern_pair = np.searchsorted(pattern.keys, keys)
         data = np.zeros(pattern.nnz)
         _assemble(
@@ -335,8 +349,14 @@ class ResistanceSolver:
             pattern.lower_stride,
         )
         self.counters.sparse_assemblies += 1
-        solution = factorizer.factor_and_solve(data, rhs.reshape(3 * n, -1))
+        started = perf_counter()
+        factorizer.factor(data)
         self.counters.factorizations += 1
+        factored = perf_counter()
+        solution = factorizer.solve(rhs.reshape(3 * n, -1))
+        self.timers.add("assembly", started - assembly_start)
+        self.timers.add("factorization", factored - started)
+        self.timers.add("solve", perf_counter() - factored)
         if not np.all(np.isfinite(solution)):
             raise SolverError("the resistance solve produced non-finite velocities")
         return solution.reshape(rhs.shape)

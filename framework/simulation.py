@@ -21,6 +21,7 @@ import math
 import time as wallclock
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from framework.observer import Observer, RunSummary
 from framework.resistance import ResistanceSolver
 from framework.snapshot import Snapshot
 from framework.state import State
+from framework.timing import Timers
 
 #: relative tolerance within which a strain target counts as reached
 _STRAIN_SNAP = 1e-9
@@ -125,7 +127,9 @@ class Simulation:
             einstein, state.radii, state.box.area, self.stress_volume_thickness
         )
         self.overlap_limit = float(overlap_limit)
-        self.solver = ResistanceSolver(state.n_particles, solver_backend)
+        #: seconds spent per section of the step (framework.timing)
+        self.timers = Timers()
+        self.solver = ResistanceSolver(state.n_particles, solver_backend, self.timers)
         self.interaction_range = max([m.reduced_gap_range for m in self.models] + [0.0])
         self.neighbours = NeighbourList(self.interaction_range, neighbour_skin)
         self.last_dt = 0.0
@@ -174,9 +178,13 @@ class Simulation:
                 f"non-finite positions at step {state.step} (strain {state.strain:.6g}): the "
                 "integration blew up; lower disp_max or use a smaller fixed_dt"
             )
+        started = perf_counter()
         self._pairs = self.neighbours.pairs(state.positions, state.radii, state.box)
+        found = perf_counter()
+        self.timers.add("neighbours", found - started)
         if self.contact_model is not None:
             self.contact_model.update_contacts(state, self._pairs)
+            self.timers.add("contacts", perf_counter() - found)
         self._evaluation = None
         self._motion = None
         overlap = self.max_overlap()
@@ -205,6 +213,7 @@ class Simulation:
                 self.control,
                 self.stress_volume,
                 self.einstein,
+                self.timers,
             )
             if not np.all(np.isfinite(motion.velocity)):
                 raise InstabilityError(
@@ -245,6 +254,7 @@ class Simulation:
 
         Returns the new positions before wrapping (used by the predictor–corrector).
         """
+        started = perf_counter()
         state = self.state
         rate = motion.shear_rate
         state.time += dt
@@ -259,6 +269,7 @@ class Simulation:
         state.angles = state.angles + (motion.velocity[:, 2] - 0.5 * rate) * dt
         self._evaluation = None
         self._motion = None
+        self.timers.add("integrate", perf_counter() - started)
         return unwrapped
 
     def record_travel(self, max_nonaffine_displacement: float, strain_change: float) -> None:
@@ -328,10 +339,12 @@ class Simulation:
                 self._snap_strain(target)
                 due = [k for k, s in enumerate(schedule) if state.strain >= s - _tolerance(s)]
                 if due:
+                    observed = perf_counter()
                     snap = self.snapshot()
                     for k in due:
                         self.observers[k].on_sample(snap)
                         schedule[k] = self._next_sample(self.observers[k].every)
+                    self.timers.add("observers", perf_counter() - observed)
                 if bar is not None:
                     bar.update(state.strain - before)
                     bar.set_postfix(eta_r=f"{self.viscosity():.4g}", refresh=False)
