@@ -1,0 +1,1322 @@
+"""Initial configurations: random overlap-free bidisperse packings and their files.
+
+Everything is in units of the small radius ``a`` (PHYSICS.md §1): the small disks have
+radius 1, the large ones ``size_ratio``. Positions lie in the periodic box
+``[0, lx) x [0, ly)`` with x the flow and y the gradient direction; initial
+configurations have Lees–Edwards offset 0 (:class:`framework.box.LeesEdwardsBox`).
+
+Contents
+--------
+- :class:`Packing` — positions, radii and box of a configuration.
+- :func:`bidisperse_radii` — the equal-area (or any area share) bidisperse radii.
+- :func:`random_packing` — random positions relaxed until no two disks overlap.
+- :func:`minimum_surface_gap` — smallest surface gap ``h = |r| - a_i - a_j``.
+- :func:`save_packing` / :func:`load_packing` — loopdem's ``.npz`` format.
+- :func:`read_lfdem_configuration` / :func:`write_lfdem_configuration` — LF_DEM's
+  text format (2D: x–z plane, loopdem's y is LF_DEM's z, PHYSICS.md §0).
+- :func:`load_configuration` — either format, chosen from the file.
+
+Relaxation (how :func:`random_packing` removes overlaps)
+-------------------------------------------------------
+Uniform random centres are relaxed by FIRE (Bitzek et al., PRL 2006, with the
+semi-implicit Euler step and the half-step back-off of Guénolé et al., Comput. Mater.
+Sci. 2020) on the harmonic overlap energy
+``E = sum_pairs (1/2) max(0, a'_i + a'_j - |r_ij|)^2`` (stiffness 1, lengths in a)
+of radii ``a'`` that grow in stages up to the true radii inflated by
+``1 + RELAXATION_INFLATION`` (``2e-3``):
+
+1. quench stages at the area fractions ``QUENCH_STAGES`` (0.70, 0.75, 0.80, of the
+   inflated radii; those above the target are skipped), each relaxed by FIRE;
+2. above 0.80, annealed stages every ``ANNEAL_STAGE_STEP`` (0.004): FIRE, then
+   ``ANNEAL_SWEEPS`` (1000) sweeps of hard-disk Monte Carlo on disks shrunk by
+   ``ANNEAL_SHRINK`` (3 %), which lets the structure age before the next compression
+   (plain FIRE compression jams at phi ~ 0.835-0.840 for N = 500; with the annealing
+   all of 36 seeds tried reached 0.84);
+3. the target stage, FIRE at the inflated radii.
+
+A stage is relaxed once no overlap of its radii exceeds
+``RELAXATION_INFLATION * min(a)`` (``2e-3 a``), so after the last stage every true
+surface gap is ``h_ij >= RELAXATION_INFLATION (a_i + a_j - min a) >= 2e-3 a``: this is
+the margin. A stage that jams (net forces below ``JAMMED_FORCE_RATIO`` times the
+largest overlap) or hits the step limit ends the compression; the packing is still
+returned if every true gap is non-negative (then the margin can be smaller),
+otherwise :class:`JammingError` is raised with the largest area fraction at which
+the relaxed centres are overlap-free.
+
+Neighbours are found with a Verlet pair list (skin ``NEIGHBOUR_SKIN``) built from a
+periodic cell list in numba; boxes too small for a 3 x 3 cell stencil use all pairs.
+The relaxation is serial and its floating-point operations are in a fixed order, so a
+seed gives a bit-identical packing on every run on a given machine and numba build.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from framework.box import LeesEdwardsBox, minimal_image_pair
+from framework.errors import LoopdemError
+
+__all__ = [
+    "ANNEAL_SHRINK",
+    "ANNEAL_STAGE_STEP",
+    "ANNEAL_SWEEPS",
+    "LOOPDEM_FORMAT_TAG",
+    "LOOPDEM_FORMAT_VERSION",
+    "MAX_AREA_FRACTION",
+    "QUENCH_STAGES",
+    "RELAXATION_INFLATION",
+    "ConfigurationFileError",
+    "JammingError",
+    "Packing",
+    "bidisperse_radii",
+    "load_configuration",
+    "load_packing",
+    "minimum_surface_gap",
+    "random_packing",
+    "read_lfdem_configuration",
+    "save_packing",
+    "write_lfdem_configuration",
+]
+
+#: Largest area fraction :func:`random_packing` accepts (above the jamming point
+#: ~0.84 of the equal-area 1:1.4 mixture, so that the jamming error can be reached).
+MAX_AREA_FRACTION = 0.9
+#: Relative radius inflation used during relaxation [dimensionless]; sets the margin
+#: ``h >= RELAXATION_INFLATION (a_i + a_j)`` of unjammed relaxations.
+RELAXATION_INFLATION = 2e-3
+#: Area fractions (of the inflated radii) of the quench stages; stages above the
+#: target are skipped.
+QUENCH_STAGES = (0.70, 0.75, 0.80)
+#: Spacing of the annealed compression stages above the last quench stage.
+ANNEAL_STAGE_STEP = 0.004
+#: Hard-disk Monte Carlo sweeps after each annealed compression stage.
+ANNEAL_SWEEPS = 1000
+#: The Monte Carlo disks are the relaxation disks shrunk by this relative amount, so
+#: that they have room to move (their area fraction is ``(1 - ANNEAL_SHRINK)^2``,
+#: i.e. about 6 % lower than the stage's).
+ANNEAL_SHRINK = 0.03
+#: Target acceptance rate of the Monte Carlo moves (the step is adapted to it).
+ANNEAL_ACCEPTANCE = 0.4
+#: Verlet-list skin [a].
+NEIGHBOUR_SKIN = 0.4
+#: Largest displacement of any particle in one FIRE step [a].
+MAX_STEP_DISPLACEMENT = 0.1
+#: FIRE steps allowed per compression stage.
+MAX_FIRE_STEPS = 200_000
+#: A stage with larger overlaps counts as jammed once the largest net force is below
+#: this fraction of the largest overlap (force balance with finite overlaps; the
+#: relaxation energy has stiffness 1, so force and overlap are both in a).
+JAMMED_FORCE_RATIO = 1e-7
+
+#: ``format`` entry of loopdem's ``.npz`` packing files.
+LOOPDEM_FORMAT_TAG = "loopdem.packing"
+#: ``format_version`` entry of loopdem's ``.npz`` packing files.
+LOOPDEM_FORMAT_VERSION = 1
+
+_LFDEM_HEADER_NAMES = "np1 np2 vf lx ly lz vf1 vf2 disp"
+
+# FIRE parameters (Bitzek et al. 2006; Guénolé et al. 2020), time in sqrt(m/k), m = k = 1.
+_FIRE_DT_START = 0.02
+_FIRE_DT_MAX = 0.2
+_FIRE_DT_MIN = 1e-4
+_FIRE_DELAY_STEPS = 5
+_FIRE_DT_GROW = 1.1
+_FIRE_DT_SHRINK = 0.5
+_FIRE_ALPHA_START = 0.1
+_FIRE_ALPHA_SHRINK = 0.99
+
+# Exit codes of the numba relaxation kernel.
+_STATUS_SEPARATED = 0
+_STATUS_JAMMED = 1
+_STATUS_STEP_LIMIT = 2
+
+
+class JammingError(LoopdemError, RuntimeError):
+    """The requested area fraction could not be reached without overlaps."""
+
+
+class ConfigurationFileError(LoopdemError, ValueError):
+    """A configuration file is malformed or inconsistent with its own header."""
+
+
+# ---------------------------------------------------------------------------------
+# Packing
+
+
+@dataclass(eq=False)
+class Packing:
+    """Positions, radii and box of a 2D configuration (Lees–Edwards offset 0).
+
+    Parameters
+    ----------
+    positions : (N, 2) float64 array
+        Disk centres [a], in ``[0, lx) x [0, ly)``; x = flow, y = gradient.
+    radii : (N,) float64 array
+        Disk radii [a].
+    lx, ly : float
+        Box sides along x and y [a].
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree, a value is not finite, a radius or box side is not
+        positive, or a position lies outside the box.
+    """
+
+    positions: np.ndarray
+    radii: np.ndarray
+    lx: float
+    ly: float
+
+    def __post_init__(self) -> None:
+        self.positions = np.array(self.positions, dtype=np.float64, copy=True)
+        self.radii = np.array(self.radii, dtype=np.float64, copy=True)
+        self.lx = float(self.lx)
+        self.ly = float(self.ly)
+        if self.positions.ndim != 2 or self.positions.shape[1] != 2:
+            raise ValueError(f"positions must have shape (N, 2), got {self.positions.shape}")
+        if self.radii.shape != (len(self.positions),):
+            raise ValueError(
+                f"radii must have shape ({len(self.positions)},) to match positions, "
+                f"got {self.radii.shape}"
+            )
+        if not (math.isfinite(self.lx) and math.isfinite(self.ly) and self.lx > 0 and self.ly > 0):
+            raise ValueError(
+                f"box sides must be positive and finite, got lx={self.lx}, ly={self.ly}"
+            )
+        bad = np.flatnonzero(~np.isfinite(self.positions).all(axis=1))
+        if bad.size:
+            raise ValueError(
+                f"positions must be finite; particle {bad[0]} has {self.positions[bad[0]]} "
+                f"({bad.size} particles affected)"
+            )
+        bad = np.flatnonzero(~(np.isfinite(self.radii) & (self.radii > 0)))
+        if bad.size:
+            raise ValueError(
+                f"radii must be positive and finite; particle {bad[0]} has {self.radii[bad[0]]}"
+            )
+        outside = np.flatnonzero(
+            (self.positions[:, 0] < 0)
+            | (self.positions[:, 0] >= self.lx)
+            | (self.positions[:, 1] < 0)
+            | (self.positions[:, 1] >= self.ly)
+        )
+        if outside.size:
+            raise ValueError(
+                f"positions must lie in [0, lx) x [0, ly) = [0, {self.lx}) x [0, {self.ly}); "
+                f"particle {outside[0]} is at {self.positions[outside[0]]}"
+            )
+
+    @property
+    def n_particles(self) -> int:
+        """Number of particles N."""
+        return len(self.radii)
+
+    @property
+    def area_fraction(self) -> float:
+        """Area fraction ``sum_i pi a_i^2 / (lx ly)`` [dimensionless] (PHYSICS.md §2)."""
+        return float(np.pi * np.sum(self.radii**2) / (self.lx * self.ly))
+
+    def box(self) -> LeesEdwardsBox:
+        """The periodic box of this packing, with Lees–Edwards offset 0."""
+        return LeesEdwardsBox(self.lx, self.ly)
+
+
+# ---------------------------------------------------------------------------------
+# Radii and input checks
+
+
+def _check_range(
+    name: str,
+    value: float,
+    low: float,
+    high: float,
+    low_open: bool,
+    high_open: bool,
+) -> None:
+    """Raise ValueError naming ``name`` unless ``value`` lies in the given interval."""
+    ok_low = value > low if low_open else value >= low
+    ok_high = value < high if high_open else value <= high
+    if not (ok_low and ok_high and math.isfinite(value)):
+        interval = ("(" if low_open else "[") + f"{low}, {high}" + (")" if high_open else "]")
+        raise ValueError(f"{name} must be in {interval}, got {name}={value!r}")
+
+
+def _check_particle_number(n: int) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise ValueError(f"n must be an integer >= 2, got n={n!r}")
+    if n < 2:
+        raise ValueError(f"n must be an integer >= 2, got n={n!r}")
+    return int(n)
+
+
+def _check_size_ratio(size_ratio: float) -> float:
+    size_ratio = float(size_ratio)
+    if not (math.isfinite(size_ratio) and size_ratio >= 1.0):
+        raise ValueError(f"size_ratio must be in [1, inf), got size_ratio={size_ratio!r}")
+    return size_ratio
+
+
+def _small_count(n: int, size_ratio: float, small_area_share: float) -> int:
+    """Number of small disks whose area share is closest to ``small_area_share``.
+
+    The real-valued solution of ``n1 / (n1 + (n - n1) r^2) = s`` is
+    ``n1* = n s / (s + (1 - s) / r^2)``; the share is monotonic in ``n1`` so the best
+    integer is ``floor(n1*)`` or ``ceil(n1*)``, whichever gives the closer share (ties
+    go to the smaller count, as LF_DEM's round-half-down of ``n1*`` does).
+    """
+    r2 = size_ratio * size_ratio
+    exact = n * small_area_share / (small_area_share + (1.0 - small_area_share) / r2)
+    best, best_error = 0, math.inf
+    for n_small in (math.floor(exact), math.floor(exact) + 1):
+        if 0 <= n_small <= n:
+            share = n_small / (n_small + (n - n_small) * r2)
+            error = abs(share - small_area_share)
+            if error < best_error:
+                best, best_error = n_small, error
+    return best
+
+
+def bidisperse_radii(n: int, size_ratio: float = 1.4, small_area_share: float = 0.5) -> np.ndarray:
+    """Radii of a bidisperse mixture, small disks first.
+
+    The numbers of small (radius 1) and large (radius ``size_ratio``) disks are the
+    integers whose small-disk share of the total disk area,
+    ``n1 / (n1 + n2 size_ratio^2)``, is closest to ``small_area_share``. For equal
+    areas (share 0.5) ``n1 / n2 ~ size_ratio^2`` (1.96 for 1.4), e.g. N = 500 gives
+    331 small and 169 large, LF_DEM's split. (LF_DEM rounds the real-valued count
+    half-down instead; for size ratio 1.4 and share 0.5 the two rules agree for every
+    N < 200000, for other mixtures they can differ by one particle.)
+
+    Parameters
+    ----------
+    n : int
+        Number of particles, >= 2.
+    size_ratio : float
+        Large-to-small radius ratio, >= 1.
+    small_area_share : float
+        Fraction of the total disk area held by the small disks, in (0, 1). With few
+        particles one species can be empty (e.g. a share of 0.01 with n = 10).
+
+    Returns
+    -------
+    (n,) float64 array
+        Radii [a]: ``n1`` ones then ``n - n1`` times ``size_ratio``.
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its range (the message names it).
+
+    Examples
+    --------
+    >>> radii = bidisperse_radii(500)
+    >>> int((radii == 1.0).sum()), int((radii == 1.4).sum())
+    (331, 169)
+    """
+    n = _check_particle_number(n)
+    size_ratio = _check_size_ratio(size_ratio)
+    _check_range("small_area_share", float(small_area_share), 0.0, 1.0, True, True)
+    n_small = _small_count(n, size_ratio, float(small_area_share))
+    radii = np.full(n, size_ratio, dtype=np.float64)
+    radii[:n_small] = 1.0
+    return radii
+
+
+# ---------------------------------------------------------------------------------
+# numba kernels: neighbour pairs, overlap forces, FIRE
+
+
+@njit(cache=True)
+def _wrap_positions(positions: np.ndarray, lx: float, ly: float) -> None:
+    """Wrap positions into ``[0, lx) x [0, ly)`` in place (offset 0)."""
+    for i in range(positions.shape[0]):
+        x = positions[i, 0] - lx * np.floor(positions[i, 0] / lx)
+        y = positions[i, 1] - ly * np.floor(positions[i, 1] / ly)
+        # x - lx*floor(x/lx) can round to lx for tiny negative x
+        if x >= lx or x < 0.0:
+            x = 0.0
+        if y >= ly or y < 0.0:
+            y = 0.0
+        positions[i, 0] = x
+        positions[i, 1] = y
+
+
+@njit(cache=True)
+def _pairs_all(
+    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float, skin: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs with ``|r| < a_i + a_j + skin`` by testing every pair (small boxes)."""
+    n = positions.shape[0]
+    count = 0
+    for sweep in range(2):
+        if sweep == 1:
+            first = np.empty(count, dtype=np.int64)
+            second = np.empty(count, dtype=np.int64)
+            count = 0
+        for i in range(n):
+            for j in range(i + 1, n):
+                rx, ry, _ = minimal_image_pair(
+                    positions[j, 0] - positions[i, 0],
+                    positions[j, 1] - positions[i, 1],
+                    lx,
+                    ly,
+                    0.0,
+                )
+                reach = radii[i] + radii[j] + skin
+                if rx * rx + ry * ry < reach * reach:
+                    if sweep == 1:
+                        first[count] = i
+                        second[count] = j
+                    count += 1
+    return first, second
+
+
+@njit(cache=True)
+def _pairs_cell_list(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    skin: float,
+    cells_x: int,
+    cells_y: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs with ``|r| < a_i + a_j + skin`` from a periodic cell list.
+
+    Positions must be wrapped into the box; the cells (``cells_x x cells_y``, at least
+    3 x 3) must be at least ``2 max(a) + skin`` wide. Each pair is found once through
+    the half stencil (own cell, right, and the three cells above).
+    """
+    n = positions.shape[0]
+    n_cells = cells_x * cells_y
+    head = np.full(n_cells, -1, dtype=np.int64)
+    following = np.full(n, -1, dtype=np.int64)
+    for i in range(n - 1, -1, -1):  # lists in ascending particle order
+        cx = min(int(positions[i, 0] / lx * cells_x), cells_x - 1)
+        cy = min(int(positions[i, 1] / ly * cells_y), cells_y - 1)
+        cell = cx + cells_x * cy
+        following[i] = head[cell]
+        head[cell] = i
+    stencil_x = (0, 1, -1, 0, 1)
+    stencil_y = (0, 0, 1, 1, 1)
+    count = 0
+    first = np.empty(0, dtype=np.int64)
+    second = np.empty(0, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            first = np.empty(count, dtype=np.int64)
+            second = np.empty(count, dtype=np.int64)
+            count = 0
+        for cy in range(cells_y):
+            for cx in range(cells_x):
+                cell = cx + cells_x * cy
+                for s in range(5):
+                    other = (cx + stencil_x[s]) % cells_x + cells_x * (
+                        (cy + stencil_y[s]) % cells_y
+                    )
+                    i = head[cell]
+                    while i >= 0:
+                        j = following[i] if s == 0 else head[other]
+                        while j >= 0:
+                            rx, ry, _ = minimal_image_pair(
+                                positions[j, 0] - positions[i, 0],
+                                positions[j, 1] - positions[i, 1],
+                                lx,
+                                ly,
+                                0.0,
+                            )
+                            reach = radii[i] + radii[j] + skin
+                            if rx * rx + ry * ry < reach * reach:
+                                if sweep == 1:
+                                    first[count] = min(i, j)
+                                    second[count] = max(i, j)
+                                count += 1
+                            j = following[j]
+                        i = following[i]
+    return first, second
+
+
+@njit(cache=True)
+def _neighbour_pairs(
+    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float, skin: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs closer than ``a_i + a_j + skin`` (positions must be wrapped)."""
+    cell_side = 2.0 * radii.max() + skin
+    cells_x = int(lx / cell_side)
+    cells_y = int(ly / cell_side)
+    if cells_x < 3 or cells_y < 3:
+        return _pairs_all(positions, radii, lx, ly, skin)
+    return _pairs_cell_list(positions, radii, lx, ly, skin, cells_x, cells_y)
+
+
+@njit(cache=True)
+def _overlap_forces(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    first: np.ndarray,
+    second: np.ndarray,
+    forces: np.ndarray,
+) -> tuple[float, float]:
+    """Harmonic overlap forces (stiffness 1) into ``forces``; return energy, max overlap.
+
+    A pair overlapping at zero distance (coincident centres) is pushed apart along x.
+    """
+    forces[:] = 0.0
+    energy = 0.0
+    max_overlap = 0.0
+    for p in range(first.shape[0]):
+        i = first[p]
+        j = second[p]
+        rx, ry, _ = minimal_image_pair(
+            positions[j, 0] - positions[i, 0],
+            positions[j, 1] - positions[i, 1],
+            lx,
+            ly,
+            0.0,
+        )
+        contact = radii[i] + radii[j]
+        r2 = rx * rx + ry * ry
+        if r2 < contact * contact:
+            r = np.sqrt(r2)
+            overlap = contact - r
+            energy += 0.5 * overlap * overlap
+            max_overlap = max(max_overlap, overlap)
+            if r > 0.0:
+                fx = overlap * rx / r
+                fy = overlap * ry / r
+            else:
+                fx = overlap
+                fy = 0.0
+            forces[i, 0] -= fx
+            forces[i, 1] -= fy
+            forces[j, 0] += fx
+            forces[j, 1] += fy
+    return energy, max_overlap
+
+
+@njit(cache=True)
+def _fire_relax(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    skin: float,
+    max_steps: int,
+    max_step_displacement: float,
+    overlap_tolerance: float,
+    jammed_force_ratio: float,
+) -> tuple[int, int, float, float, int]:
+    """Minimise the harmonic overlap energy by FIRE, in place.
+
+    Parameters
+    ----------
+    positions : (N, 2) float64 array
+        Start positions [a]; on return the relaxed positions, wrapped into the box.
+    radii : (N,) float64 array
+        Radii used in the energy [a] (the inflated radii).
+    lx, ly : float
+        Box sides [a].
+    skin : float
+        Verlet skin [a]; the pair list is rebuilt once a particle has moved skin/2.
+    max_steps : int
+        Step limit.
+    max_step_displacement : float
+        Largest displacement of a particle in one step [a].
+    overlap_tolerance : float
+        Success once the largest overlap is at most this [a].
+    jammed_force_ratio : float
+        A state with larger overlaps counts as jammed once the largest net force is
+        below ``jammed_force_ratio`` times the largest overlap.
+
+    Returns
+    -------
+    status : int
+        0 overlaps at most ``overlap_tolerance``, 1 jammed, 2 step limit.
+    steps : int
+        FIRE steps taken.
+    energy, max_overlap : float
+        Final energy [k a^2] and largest overlap [a].
+    rebuilds : int
+        Number of pair-list builds.
+    """
+    n = positions.shape[0]
+    velocities = np.zeros((n, 2))
+    forces = np.zeros((n, 2))
+    _wrap_positions(positions, lx, ly)
+    first, second = _neighbour_pairs(positions, radii, lx, ly, skin)
+    reference = positions.copy()
+    rebuilds = 1
+    energy, max_overlap = _overlap_forces(positions, radii, lx, ly, first, second, forces)
+    dt = _FIRE_DT_START
+    alpha = _FIRE_ALPHA_START
+    positive_steps = 0
+    half_skin2 = 0.25 * skin * skin
+    status = _STATUS_STEP_LIMIT
+    step = 0
+    while step < max_steps:
+        if max_overlap <= overlap_tolerance:
+            status = _STATUS_SEPARATED
+            break
+        power = 0.0
+        force_max2 = 0.0
+        for i in range(n):
+            power += forces[i, 0] * velocities[i, 0] + forces[i, 1] * velocities[i, 1]
+            f2 = forces[i, 0] * forces[i, 0] + forces[i, 1] * forces[i, 1]
+            force_max2 = max(force_max2, f2)
+        force_limit = jammed_force_ratio * max_overlap
+        if force_max2 < force_limit * force_limit:
+            status = _STATUS_JAMMED
+            break
+        if power > 0.0:
+            positive_steps += 1
+            if positive_steps > _FIRE_DELAY_STEPS:
+                dt = min(dt * _FIRE_DT_GROW, _FIRE_DT_MAX)
+                alpha *= _FIRE_ALPHA_SHRINK
+        else:
+            positive_steps = 0
+            dt = max(dt * _FIRE_DT_SHRINK, _FIRE_DT_MIN)
+            alpha = _FIRE_ALPHA_START
+            for i in range(n):
+                positions[i, 0] -= 0.5 * dt * velocities[i, 0]
+                positions[i, 1] -= 0.5 * dt * velocities[i, 1]
+                velocities[i, 0] = 0.0
+                velocities[i, 1] = 0.0
+        # semi-implicit Euler (unit mass), then FIRE's velocity mixing
+        v_norm2 = 0.0
+        f_norm2 = 0.0
+        for i in range(n):
+            velocities[i, 0] += dt * forces[i, 0]
+            velocities[i, 1] += dt * forces[i, 1]
+            v_norm2 += velocities[i, 0] * velocities[i, 0] + velocities[i, 1] * velocities[i, 1]
+            f_norm2 += forces[i, 0] * forces[i, 0] + forces[i, 1] * forces[i, 1]
+        mix = alpha * np.sqrt(v_norm2 / f_norm2) if f_norm2 > 0.0 else 0.0
+        step_max2 = 0.0
+        for i in range(n):
+            velocities[i, 0] = (1.0 - alpha) * velocities[i, 0] + mix * forces[i, 0]
+            velocities[i, 1] = (1.0 - alpha) * velocities[i, 1] + mix * forces[i, 1]
+            s2 = velocities[i, 0] * velocities[i, 0] + velocities[i, 1] * velocities[i, 1]
+            step_max2 = max(step_max2, s2)
+        step_max = dt * np.sqrt(step_max2)
+        scale = dt
+        if step_max > max_step_displacement:
+            scale = dt * max_step_displacement / step_max
+        displacement_max2 = 0.0
+        for i in range(n):
+            positions[i, 0] += scale * velocities[i, 0]
+            positions[i, 1] += scale * velocities[i, 1]
+            dx = positions[i, 0] - reference[i, 0]
+            dy = positions[i, 1] - reference[i, 1]
+            displacement_max2 = max(displacement_max2, dx * dx + dy * dy)
+        if displacement_max2 > half_skin2:
+            _wrap_positions(positions, lx, ly)
+            first, second = _neighbour_pairs(positions, radii, lx, ly, skin)
+            reference[:] = positions
+            rebuilds += 1
+        energy, max_overlap = _overlap_forces(positions, radii, lx, ly, first, second, forces)
+        step += 1
+    _wrap_positions(positions, lx, ly)
+    return status, step, energy, max_overlap, rebuilds
+
+
+@njit(cache=True)
+def _minimum_gap_and_scale_all_pairs(
+    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float
+) -> tuple[float, float]:
+    """Smallest surface gap [a] and ``|r| / (a_i + a_j)`` over every pair, O(N^2)."""
+    n = positions.shape[0]
+    gap_min = np.inf
+    ratio_min = np.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            rx, ry, _ = minimal_image_pair(
+                positions[j, 0] - positions[i, 0],
+                positions[j, 1] - positions[i, 1],
+                lx,
+                ly,
+                0.0,
+            )
+            r = np.sqrt(rx * rx + ry * ry)
+            contact = radii[i] + radii[j]
+            gap_min = min(gap_min, r - contact)
+            ratio_min = min(ratio_min, r / contact)
+    return gap_min, ratio_min
+
+
+@njit(cache=True)
+def _minimum_gap_and_scale(
+    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float
+) -> tuple[float, float]:
+    """Smallest surface gap [a] and smallest ``|r| / (a_i + a_j)`` over all pairs.
+
+    Searches the pairs with gap below ``NEIGHBOUR_SKIN`` (cell list); pairs outside
+    that list have larger gaps and ratios above ``1 + skin / (2 max a)``, so the list
+    minimum is exact whenever it is below those bounds, otherwise every pair is tested.
+    """
+    wrapped = positions.copy()
+    _wrap_positions(wrapped, lx, ly)
+    skin = NEIGHBOUR_SKIN
+    first, second = _neighbour_pairs(wrapped, radii, lx, ly, skin)
+    gap_min = np.inf
+    ratio_min = np.inf
+    for p in range(first.shape[0]):
+        i = first[p]
+        j = second[p]
+        rx, ry, _ = minimal_image_pair(
+            wrapped[j, 0] - wrapped[i, 0], wrapped[j, 1] - wrapped[i, 1], lx, ly, 0.0
+        )
+        r = np.sqrt(rx * rx + ry * ry)
+        contact = radii[i] + radii[j]
+        gap_min = min(gap_min, r - contact)
+        ratio_min = min(ratio_min, r / contact)
+    if gap_min < skin and ratio_min < 1.0 + skin / (2.0 * radii.max()):
+        return gap_min, ratio_min
+    return _minimum_gap_and_scale_all_pairs(wrapped, radii, lx, ly)
+
+
+@njit(cache=True)
+def _hard_disk_sweeps(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    uniforms: np.ndarray,
+    step: float,
+    cell_capacity: int,
+) -> int:
+    """Hard-disk Metropolis sweeps at fixed radii, in place; return accepted moves.
+
+    Particle ``i`` (in index order, every sweep) tries the displacement
+    ``step * (2 u - 1)`` per axis with ``u = uniforms[sweep, i]``; the move is
+    accepted unless the disk would overlap another. Neighbours come from a periodic
+    cell list of cells at least ``2 max(a)`` wide (with fewer than 3 cells per side
+    some cells are visited twice, which the overlap test does not mind).
+
+    Parameters
+    ----------
+    positions : (N, 2) float64 array
+        Positions [a], wrapped into the box; updated in place.
+    radii : (N,) float64 array
+        Hard-disk radii [a].
+    lx, ly : float
+        Box sides [a].
+    uniforms : (S, N, 2) float64 array
+        Uniform [0, 1) numbers for S sweeps.
+    step : float
+        Largest displacement per axis [a].
+    cell_capacity : int
+        Upper bound of the number of disks in one cell.
+
+    Returns
+    -------
+    int
+        Number of accepted moves.
+    """
+    n = positions.shape[0]
+    cell_side = 2.0 * radii.max()
+    cells_x = max(1, int(lx / cell_side))
+    cells_y = max(1, int(ly / cell_side))
+    members = np.full((cells_x * cells_y, cell_capacity), -1, dtype=np.int64)
+    counts = np.zeros(cells_x * cells_y, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int64)
+    slot_of = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx = min(int(positions[i, 0] / lx * cells_x), cells_x - 1)
+        cy = min(int(positions[i, 1] / ly * cells_y), cells_y - 1)
+        cell = cx + cells_x * cy
+        members[cell, counts[cell]] = i
+        cell_of[i] = cell
+        slot_of[i] = counts[cell]
+        counts[cell] += 1
+    accepted = 0
+    for sweep in range(uniforms.shape[0]):
+        for i in range(n):
+            x = positions[i, 0] + step * (2.0 * uniforms[sweep, i, 0] - 1.0)
+            y = positions[i, 1] + step * (2.0 * uniforms[sweep, i, 1] - 1.0)
+            x -= lx * np.floor(x / lx)
+            y -= ly * np.floor(y / ly)
+            if x >= lx or x < 0.0:
+                x = 0.0
+            if y >= ly or y < 0.0:
+                y = 0.0
+            cx = min(int(x / lx * cells_x), cells_x - 1)
+            cy = min(int(y / ly * cells_y), cells_y - 1)
+            free = True
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    cell = (cx + dx) % cells_x + cells_x * ((cy + dy) % cells_y)
+                    for k in range(counts[cell]):
+                        j = members[cell, k]
+                        if j == i:
+                            continue
+                        rx, ry, _ = minimal_image_pair(
+                            positions[j, 0] - x, positions[j, 1] - y, lx, ly, 0.0
+                        )
+                        contact = radii[i] + radii[j]
+                        if rx * rx + ry * ry < contact * contact:
+                            free = False
+                            break
+                    if not free:
+                        break
+                if not free:
+                    break
+            if not free:
+                continue
+            accepted += 1
+            positions[i, 0] = x
+            positions[i, 1] = y
+            new_cell = cx + cells_x * cy
+            old_cell = cell_of[i]
+            if new_cell != old_cell:
+                last = members[old_cell, counts[old_cell] - 1]
+                members[old_cell, slot_of[i]] = last
+                slot_of[last] = slot_of[i]
+                counts[old_cell] -= 1
+                members[old_cell, counts[old_cell]] = -1
+                members[new_cell, counts[new_cell]] = i
+                slot_of[i] = counts[new_cell]
+                cell_of[i] = new_cell
+                counts[new_cell] += 1
+    return accepted
+
+
+# ---------------------------------------------------------------------------------
+# Random packings
+
+
+@dataclass(frozen=True)
+class _RelaxationOutcome:
+    """Result of :func:`_relax_random_positions` (for messages and benchmarks)."""
+
+    status: int
+    stage_fraction: float
+    steps: int
+    max_overlap: float
+    fire_steps: int
+    monte_carlo_sweeps: int
+
+
+def _compression_stages(target_fraction: float) -> list[float]:
+    """Area fractions (inflated radii) of the compression stages, ending at the target."""
+    stages = [f for f in QUENCH_STAGES if f < target_fraction]
+    last_quench = QUENCH_STAGES[-1]
+    k = 1
+    while last_quench + k * ANNEAL_STAGE_STEP < target_fraction - 1e-9:
+        stages.append(last_quench + k * ANNEAL_STAGE_STEP)
+        k += 1
+    stages.append(target_fraction)
+    return stages
+
+
+def _cell_capacity(lx: float, ly: float, radii: np.ndarray) -> int:
+    """Upper bound of the disks of :func:`_hard_disk_sweeps` centred in one cell."""
+    side = 2.0 * float(radii.max())
+    side_x = lx / max(1, int(lx / side))
+    side_y = ly / max(1, int(ly / side))
+    a_min = float(radii.min())
+    # disjoint disks of radius >= a_min centred in the cell lie in the cell grown by
+    # a_min on each side, so they cannot number more than its area / (pi a_min^2)
+    bound = int((side_x + 2 * a_min) * (side_y + 2 * a_min) / (np.pi * a_min**2)) + 2
+    return min(len(radii), bound)
+
+
+def _relax_random_positions(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    area_fraction: float,
+    rng: np.random.Generator,
+) -> _RelaxationOutcome:
+    """Compress and relax ``positions`` in place (module docstring, "Relaxation").
+
+    Parameters
+    ----------
+    positions : (N, 2) float64 array
+        Start positions [a]; the relaxed, wrapped positions on return.
+    radii : (N,) float64 array
+        True radii [a].
+    lx, ly : float
+        Box sides [a].
+    area_fraction : float
+        Target area fraction of the true radii.
+    rng : numpy.random.Generator
+        Source of the Monte Carlo random numbers.
+
+    Returns
+    -------
+    _RelaxationOutcome
+        Status of the last stage (0 relaxed, 1 jammed, 2 step limit), its area
+        fraction, steps and largest overlap [a], and the work done.
+    """
+    inflation = 1.0 + RELAXATION_INFLATION
+    target_fraction = area_fraction * inflation**2
+    overlap_tolerance = RELAXATION_INFLATION * float(radii.min())
+    stages = _compression_stages(target_fraction)
+    n = len(radii)
+    mc_step = 0.1 * float(radii.min())
+    fire_steps = 0
+    sweeps_done = 0
+    status, steps, max_overlap = _STATUS_SEPARATED, 0, 0.0
+    stage_fraction = stages[0]
+    for index, stage_fraction in enumerate(stages):
+        stage_radii = radii * math.sqrt(stage_fraction / area_fraction)
+        status, steps, _, max_overlap, _ = _fire_relax(
+            positions,
+            stage_radii,
+            lx,
+            ly,
+            NEIGHBOUR_SKIN,
+            MAX_FIRE_STEPS,
+            MAX_STEP_DISPLACEMENT,
+            overlap_tolerance,
+            JAMMED_FORCE_RATIO,
+        )
+        fire_steps += steps
+        if status != _STATUS_SEPARATED:
+            break
+        if index == len(stages) - 1 or stage_fraction < QUENCH_STAGES[-1]:
+            continue
+        # anneal: hard-disk Monte Carlo on slightly smaller disks
+        mc_radii = stage_radii * (1.0 - ANNEAL_SHRINK)
+        capacity = _cell_capacity(lx, ly, mc_radii)
+        chunk = 10
+        for _ in range(ANNEAL_SWEEPS // chunk):
+            uniforms = rng.random((chunk, n, 2))
+            accepted = _hard_disk_sweeps(positions, mc_radii, lx, ly, uniforms, mc_step, capacity)
+            sweeps_done += chunk
+            if accepted > ANNEAL_ACCEPTANCE * chunk * n:
+                mc_step = min(1.2 * mc_step, float(radii.min()))
+            else:
+                mc_step *= 0.8
+    return _RelaxationOutcome(status, stage_fraction, steps, max_overlap, fire_steps, sweeps_done)
+
+
+def minimum_surface_gap(packing: Packing) -> float:
+    """Smallest surface gap ``h = |r_ij| - a_i - a_j`` over all pairs [a].
+
+    Uses the periodic minimal image (offset 0). Close pairs come from a cell list
+    (O(N)); only if no two disks are within ``NEIGHBOUR_SKIN`` of contact are all
+    pairs tested (O(N^2)).
+
+    Parameters
+    ----------
+    packing : Packing
+        The configuration.
+
+    Returns
+    -------
+    float
+        Minimum gap [a]; negative if two disks overlap.
+    """
+    gap, _ = _minimum_gap_and_scale(packing.positions, packing.radii, packing.lx, packing.ly)
+    return float(gap)
+
+
+def random_packing(
+    n: int,
+    area_fraction: float,
+    size_ratio: float = 1.4,
+    aspect_ratio: float = 1.0,
+    seed: int = 0,
+    small_area_share: float = 0.5,
+) -> Packing:
+    """Random overlap-free bidisperse packing at an exact area fraction.
+
+    The box has ``lx / ly = aspect_ratio`` and area ``sum pi a_i^2 / area_fraction``;
+    the centres start uniform in the box from ``numpy.random.default_rng(seed)`` and
+    are relaxed (see the module docstring) until no two disks overlap. Unjammed
+    relaxations leave every gap ``h_ij >= RELAXATION_INFLATION (a_i + a_j)``; at the
+    edge of jamming the gaps can be smaller but are never negative.
+
+    Parameters
+    ----------
+    n : int
+        Number of particles, >= 2.
+    area_fraction : float
+        Target area fraction ``sum pi a_i^2 / (lx ly)``, in (0, 0.9].
+    size_ratio : float
+        Large-to-small radius ratio, >= 1.
+    aspect_ratio : float
+        Box aspect ratio ``lx / ly``, > 0.
+    seed : int
+        Seed of ``numpy.random.default_rng``; the result is bit-identical for a seed.
+    small_area_share : float
+        Share of the disk area held by the small disks, in (0, 1).
+
+    Returns
+    -------
+    Packing
+        Radii from :func:`bidisperse_radii` (small first), positions in the box.
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its range, or the box is so small that a pair could
+        touch through two periodic images (minimal-image convention broken).
+    JammingError
+        If the relaxation jams with overlaps (area fraction above what this protocol
+        reaches, about 0.84 for the 1:1.4 equal-area mixture); the message gives the
+        largest area fraction at which the relaxed centres are overlap-free.
+
+    Examples
+    --------
+    >>> packing = random_packing(200, 0.7, seed=1)
+    >>> round(packing.area_fraction, 12), minimum_surface_gap(packing) > 0
+    (0.7, True)
+    """
+    n = _check_particle_number(n)
+    area_fraction = float(area_fraction)
+    _check_range("area_fraction", area_fraction, 0.0, MAX_AREA_FRACTION, True, False)
+    size_ratio = _check_size_ratio(size_ratio)
+    aspect_ratio = float(aspect_ratio)
+    if not (math.isfinite(aspect_ratio) and aspect_ratio > 0):
+        raise ValueError(f"aspect_ratio must be in (0, inf), got aspect_ratio={aspect_ratio!r}")
+    radii = bidisperse_radii(n, size_ratio, small_area_share)
+
+    disk_area = float(np.pi * np.sum(radii**2))
+    box_area = disk_area / area_fraction
+    ly = math.sqrt(box_area / aspect_ratio)
+    lx = aspect_ratio * ly
+    inflation = 1.0 + RELAXATION_INFLATION
+    largest_contact = 2.0 * radii.max() * inflation
+    if largest_contact >= 0.5 * min(lx, ly):
+        raise ValueError(
+            f"box {lx:.4g} x {ly:.4g} a is too small for n={n} at area_fraction="
+            f"{area_fraction}, aspect_ratio={aspect_ratio}: its shorter side must exceed "
+            f"twice the largest contact distance {largest_contact:.4g} a (minimal image); "
+            "use more particles, a lower area fraction or an aspect ratio closer to 1"
+        )
+
+    rng = np.random.default_rng(seed)
+    positions = rng.random((n, 2)) * np.array([lx, ly])
+
+    outcome = _relax_random_positions(positions, radii, lx, ly, area_fraction, rng)
+    gap, ratio = _minimum_gap_and_scale(positions, radii, lx, ly)
+    if gap < 0.0:
+        reached = area_fraction * ratio * ratio
+        reason = (
+            "jammed"
+            if outcome.status == _STATUS_JAMMED
+            else f"did not converge in {outcome.steps} steps"
+        )
+        raise JammingError(
+            f"random_packing could not reach area_fraction={area_fraction} without overlap "
+            f"(n={n}, size_ratio={size_ratio}, seed={seed}): the relaxation {reason} at "
+            f"area fraction {outcome.stage_fraction:.6g} (inflated radii) with largest "
+            f"overlap {outcome.max_overlap:.3g} a; the relaxed centres are overlap-free "
+            f"only up to area fraction {reached:.6f}. The jamming point of the 1:1.4 "
+            "equal-area mixture is about 0.84; ask for a lower area fraction or try "
+            "another seed"
+        )
+    packing = Packing(positions, radii, lx, ly)
+    return packing
+
+
+# ---------------------------------------------------------------------------------
+# loopdem's .npz format
+
+
+def save_packing(path: str | os.PathLike[str], packing: Packing) -> None:
+    """Write a packing in loopdem's ``.npz`` format (binary, exact).
+
+    Entries: ``format`` (``"loopdem.packing"``), ``format_version`` (1),
+    ``positions`` (N, 2), ``radii`` (N,), ``lx``, ``ly`` [a].
+
+    Parameters
+    ----------
+    path : path-like
+        Output file; numpy appends ``.npz`` if the name lacks it.
+    packing : Packing
+        The configuration.
+    """
+    np.savez(
+        path,
+        format=np.array(LOOPDEM_FORMAT_TAG),
+        format_version=np.array(LOOPDEM_FORMAT_VERSION, dtype=np.int64),
+        positions=packing.positions,
+        radii=packing.radii,
+        lx=np.array(packing.lx, dtype=np.float64),
+        ly=np.array(packing.ly, dtype=np.float64),
+    )
+
+
+def load_packing(path: str | os.PathLike[str]) -> Packing:
+    """Read a packing written by :func:`save_packing`.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.npz`` file in loopdem's packing format.
+
+    Returns
+    -------
+    Packing
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ConfigurationFileError
+        If the file is not a loopdem packing, has an unknown version, lacks an entry,
+        or its contents are inconsistent (shapes, NaN, positions outside the box).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"configuration file not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            entries = {key: data[key] for key in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
+        raise ConfigurationFileError(f"{path}: not a readable .npz file ({error})") from error
+    tag = str(entries.get("format", ""))
+    if tag != LOOPDEM_FORMAT_TAG:
+        raise ConfigurationFileError(
+            f"{path}: format entry is {tag!r}, expected {LOOPDEM_FORMAT_TAG!r}"
+        )
+    version = int(entries.get("format_version", -1))
+    if version != LOOPDEM_FORMAT_VERSION:
+        raise ConfigurationFileError(
+            f"{path}: format_version {version} is not supported (this loopdem reads "
+            f"version {LOOPDEM_FORMAT_VERSION})"
+        )
+    missing = [key for key in ("positions", "radii", "lx", "ly") if key not in entries]
+    if missing:
+        raise ConfigurationFileError(f"{path}: missing entries {missing}")
+    try:
+        return Packing(entries["positions"], entries["radii"], entries["lx"], entries["ly"])
+    except ValueError as error:
+        raise ConfigurationFileError(f"{path}: {error}") from error
+
+
+# ---------------------------------------------------------------------------------
+# LF_DEM's text format
+
+
+def _species_counts(radii: np.ndarray) -> tuple[int, int]:
+    """``(np1, np2)``: leading run of ``radii[0]`` and the rest (all one radius)."""
+    different = np.flatnonzero(radii != radii[0])
+    n_first = int(different[0]) if different.size else len(radii)
+    rest = radii[n_first:]
+    if rest.size and np.any(rest != rest[0]):
+        raise ValueError(
+            "LF_DEM's configuration header holds two species: the radii must be one "
+            "value for the first np1 particles and one other value for the rest, got "
+            f"{np.unique(radii).size} distinct radii"
+        )
+    return n_first, len(radii) - n_first
+
+
+def write_lfdem_configuration(path: str | os.PathLike[str], packing: Packing) -> None:
+    """Write a packing in LF_DEM's 2D configuration format.
+
+    Two header lines, ``# np1 np2 vf lx ly lz vf1 vf2 disp`` and their values (with
+    ``ly = 0``: 2D; LF_DEM's ``lz`` is loopdem's ``ly``; ``vf1, vf2`` the area
+    fractions of the two species; ``disp = 0``), then ``x y z radius`` per particle
+    with ``y = 0`` and ``z`` = loopdem's y (PHYSICS.md §0). Floats are written with
+    17 significant digits, so reading the file back gives the same doubles.
+
+    Parameters
+    ----------
+    path : path-like
+        Output text file.
+    packing : Packing
+        The configuration; its radii must be one value for a leading block of
+        particles and one other value for the rest (LF_DEM's ``np1``, ``np2``).
+
+    Raises
+    ------
+    ValueError
+        If the packing has more than two species, or they are not in two blocks.
+    """
+    radii = packing.radii
+    n_first, n_second = _species_counts(radii)
+    box_area = packing.lx * packing.ly
+    vf_first = float(np.pi * np.sum(radii[:n_first] ** 2) / box_area)
+    vf_second = float(np.pi * np.sum(radii[n_first:] ** 2) / box_area)
+    values = [
+        str(n_first),
+        str(n_second),
+        f"{packing.area_fraction:.17g}",
+        f"{packing.lx:.17g}",
+        "0",
+        f"{packing.ly:.17g}",
+        f"{vf_first:.17g}",
+        f"{vf_second:.17g}",
+        "0",
+    ]
+    table = np.column_stack(
+        [packing.positions[:, 0], np.zeros(len(radii)), packing.positions[:, 1], radii]
+    )
+    with open(path, "w", encoding="ascii") as out:
+        out.write(f"# {_LFDEM_HEADER_NAMES}\n")
+        out.write("# " + " ".join(values) + "\n")
+        np.savetxt(out, table, fmt="%.17g")
+
+
+def _parse_lfdem_header(path: Path, names_line: str, values_line: str) -> dict[str, float]:
+    if not names_line.startswith("#") or not values_line.startswith("#"):
+        raise ConfigurationFileError(
+            f"{path}: LF_DEM configuration must start with two '#' header lines "
+            f"('# {_LFDEM_HEADER_NAMES}' and its values)"
+        )
+    names = names_line[1:].split()
+    fields = values_line[1:].split()
+    if len(fields) != len(names):
+        raise ConfigurationFileError(
+            f"{path}: header names {names} and values {fields} differ in number"
+        )
+    try:
+        header = {name: float(value) for name, value in zip(names, fields, strict=True)}
+    except ValueError as error:
+        raise ConfigurationFileError(f"{path}: header value is not a number ({error})") from None
+    missing = [key for key in ("np1", "np2", "lx", "ly", "lz") if key not in header]
+    if missing:
+        raise ConfigurationFileError(f"{path}: header lacks {missing} (names: {names})")
+    return header
+
+
+def read_lfdem_configuration(path: str | os.PathLike[str]) -> Packing:
+    """Read an LF_DEM 2D configuration file (as written by LF_DEM's generator).
+
+    The header ``# np1 np2 vf lx ly lz vf1 vf2 disp`` (any further fields, e.g.
+    ``dispx dispy``, are allowed) is followed by ``x y z radius`` per particle. LF_DEM's
+    2D systems have ``ly = 0`` and lie in the x–z plane with z the gradient
+    direction, so loopdem's position is ``(x, z)`` and its box ``lx x lz``
+    (PHYSICS.md §0). Positions exactly on the upper box edge are wrapped to 0.
+
+    Parameters
+    ----------
+    path : path-like
+        The configuration file.
+
+    Returns
+    -------
+    Packing
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ConfigurationFileError
+        If the header is malformed, the file is 3D (``ly != 0``), a Lees–Edwards
+        displacement is non-zero, a particle has ``y != 0``, the number of rows or
+        the radii disagree with ``np1``/``np2``, a value is not finite, or the
+        header's ``vf`` disagrees with the disks and box (relative 1e-9).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"configuration file not found: {path}")
+    with open(path, encoding="ascii", errors="replace") as source:
+        names_line = source.readline()
+        values_line = source.readline()
+        header = _parse_lfdem_header(path, names_line, values_line)
+        try:
+            table = np.loadtxt(source, ndmin=2)
+        except ValueError as error:
+            raise ConfigurationFileError(f"{path}: particle table unreadable ({error})") from None
+    if header["ly"] != 0:
+        raise ConfigurationFileError(
+            f"{path}: ly = {header['ly']} is not 0, so this is a 3D LF_DEM configuration; "
+            "loopdem is 2D and reads only 2D files (ly = 0, particles in the x-z plane)"
+        )
+    for key in ("disp", "dispx", "dispy", "dispz"):
+        if header.get(key, 0.0) != 0.0:
+            raise ConfigurationFileError(
+                f"{path}: Lees-Edwards displacement {key} = {header[key]} is not 0; a "
+                "Packing is an unsheared box (offset 0)"
+            )
+    n_first, n_second = header["np1"], header["np2"]
+    if n_first != int(n_first) or n_second != int(n_second) or n_first < 0 or n_second < 0:
+        raise ConfigurationFileError(f"{path}: np1 = {n_first}, np2 = {n_second} are not counts")
+    n_first, n_second = int(n_first), int(n_second)
+    n = n_first + n_second
+    if table.shape[0] != n or (n > 0 and table.shape[1] < 4):
+        raise ConfigurationFileError(
+            f"{path}: header says np1 + np2 = {n_first} + {n_second} = {n} particles, "
+            f"found a table of shape {table.shape} (need {n} rows of 'x y z radius')"
+        )
+    if not np.isfinite(table[:, :4]).all():
+        row = int(np.flatnonzero(~np.isfinite(table[:, :4]).all(axis=1))[0])
+        raise ConfigurationFileError(
+            f"{path}: particle {row} has non-finite values {table[row, :4]}"
+        )
+    if np.any(table[:, 1] != 0):
+        row = int(np.flatnonzero(table[:, 1] != 0)[0])
+        raise ConfigurationFileError(
+            f"{path}: particle {row} has y = {table[row, 1]}, but a 2D LF_DEM file has "
+            "every particle at y = 0"
+        )
+    radii = table[:, 3].copy()
+    blocks = [("np1", radii[:n_first]), ("np2", radii[n_first:])]
+    for name, block in blocks:
+        if block.size and np.any(block != block[0]):
+            raise ConfigurationFileError(
+                f"{path}: the {block.size} particles of the {name} block should share one "
+                f"radius, found radii from {block.min()} to {block.max()}"
+            )
+    lx, ly = header["lx"], header["lz"]
+    positions = np.column_stack([table[:, 0], table[:, 2]])
+    # LF_DEM writes positions in [0, L]; fold the edge (and round-off) into [0, L)
+    positions[:, 0] = np.where(positions[:, 0] == lx, 0.0, positions[:, 0])
+    positions[:, 1] = np.where(positions[:, 1] == ly, 0.0, positions[:, 1])
+    try:
+        packing = Packing(positions, radii, lx, ly)
+    except ValueError as error:
+        raise ConfigurationFileError(f"{path}: {error}") from error
+    if "vf" in header:
+        vf = header["vf"]
+        if abs(packing.area_fraction - vf) > 1e-9 * vf:
+            raise ConfigurationFileError(
+                f"{path}: header vf = {vf} but the disks fill {packing.area_fraction:.15g} "
+                f"of the {lx} x {ly} box"
+            )
+    return packing
+
+
+def load_configuration(path: str | os.PathLike[str]) -> Packing:
+    """Read a configuration in loopdem's ``.npz`` or LF_DEM's text format.
+
+    The format is taken from the content: a zip archive (``.npz``) is read by
+    :func:`load_packing`, a text file whose first line is LF_DEM's ``# np1 np2 ...``
+    header by :func:`read_lfdem_configuration`.
+
+    Parameters
+    ----------
+    path : path-like
+        The configuration file.
+
+    Returns
+    -------
+    Packing
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist (the message names the path).
+    ConfigurationFileError
+        If the format is not recognised or the file is inconsistent.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"configuration file not found: {path}")
+    with open(path, "rb") as source:
+        start = source.read(256)
+    if start.startswith(b"PK") or path.suffix == ".npz":
+        return load_packing(path)
+    first_line = start.split(b"\n", 1)[0].decode("ascii", errors="replace")
+    if first_line.startswith("#") and first_line[1:].split()[:2] == ["np1", "np2"]:
+        return read_lfdem_configuration(path)
+    raise ConfigurationFileError(
+        f"{path}: unrecognised configuration format (expected loopdem's .npz or an LF_DEM "
+        f"file starting with '# {_LFDEM_HEADER_NAMES}'); first line: {first_line!r}"
+    )
