@@ -89,7 +89,7 @@ __all__ = [
 #: ~0.84 of the equal-area 1:1.4 mixture, so that the jamming error can be reached).
 MAX_AREA_FRACTION = 0.9
 #: Relative radius inflation used during relaxation [dimensionless]; sets the margin
-#: ``h >= RELAXATION_INFLATION (a_i + a_j)`` of unjammed relaxations.
+#: ``h_ij >= RELAXATION_INFLATION (a_i + a_j - min a) >= 2e-3 a`` of relaxed packings.
 RELAXATION_INFLATION = 2e-3
 #: Area fractions (of the inflated radii) of the quench stages; stages above the
 #: target are skipped.
@@ -291,9 +291,13 @@ def bidisperse_radii(n: int, size_ratio: float = 1.4, small_area_share: float = 
     integers whose small-disk share of the total disk area,
     ``n1 / (n1 + n2 size_ratio^2)``, is closest to ``small_area_share``. For equal
     areas (share 0.5) ``n1 / n2 ~ size_ratio^2`` (1.96 for 1.4), e.g. N = 500 gives
-    331 small and 169 large, LF_DEM's split. (LF_DEM rounds the real-valued count
-    half-down instead; for size ratio 1.4 and share 0.5 the two rules agree for every
-    N < 200000, for other mixtures they can differ by one particle.)
+    331 small and 169 large, LF_DEM's split. LF_DEM rounds the real-valued count
+    ``n1* = n s / (s + (1 - s) / r^2)`` half-down; for size ratio 1.4 and share 0.5
+    the closest-share rule is the same as rounding ``n1*`` to nearest, and at exact
+    ties (N = 37 mod 74, e.g. 185) it takes the smaller count, which is LF_DEM's
+    intent (LF_DEM's own result at a tie depends on its floating-point rounding and
+    on vf: N = 185 gives 122 at vf 0.76 and 123 at 0.78). For other mixtures the
+    closest share and the nearest ``n1*`` can differ by one particle.
 
     Parameters
     ----------
@@ -935,8 +939,11 @@ def random_packing(
     The box has ``lx / ly = aspect_ratio`` and area ``sum pi a_i^2 / area_fraction``;
     the centres start uniform in the box from ``numpy.random.default_rng(seed)`` and
     are relaxed (see the module docstring) until no two disks overlap. Unjammed
-    relaxations leave every gap ``h_ij >= RELAXATION_INFLATION (a_i + a_j)``; at the
-    edge of jamming the gaps can be smaller but are never negative.
+    relaxations leave every gap ``h_ij >= RELAXATION_INFLATION (a_i + a_j - min a)``
+    (``2e-3 a``); at the edge of jamming (phi ~ 0.84) the gaps can be smaller but are
+    never negative. Timings on 2 cores: N = 1000 at 0.78 in 0.02 s, N = 16000 at 0.78
+    in 0.6 s, N = 500 at 0.84 in 1 s, N = 16000 at 0.84 in 32 s
+    (``python -m benchmarks.initial_packing``).
 
     Parameters
     ----------
@@ -1013,10 +1020,10 @@ def random_packing(
             f"random_packing could not reach area_fraction={area_fraction} without overlap "
             f"(n={n}, size_ratio={size_ratio}, seed={seed}): the relaxation {reason} at "
             f"area fraction {outcome.stage_fraction:.6g} (inflated radii) with largest "
-            f"overlap {outcome.max_overlap:.3g} a; the relaxed centres are overlap-free "
-            f"only up to area fraction {reached:.6f}. The jamming point of the 1:1.4 "
-            "equal-area mixture is about 0.84; ask for a lower area fraction or try "
-            "another seed"
+            f"overlap {outcome.max_overlap:.3g} a. The largest area fraction it reached "
+            f"without overlap is {reached:.6f} (its centres with all radii scaled to touch "
+            "the closest pair). The jamming point of the 1:1.4 equal-area mixture is "
+            "about 0.84; ask for a lower area fraction or try another seed"
         )
     packing = Packing(positions, radii, lx, ly)
     return packing
