@@ -20,8 +20,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from framework.errors import ConfigError
 
-SCHEMA_VERSION = 1
-
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -214,7 +212,7 @@ ObserverConfig = Annotated[
 class SceneConfig(_Strict):
     """A complete scene."""
 
-    schema_version: Literal[1] = SCHEMA_VERSION
+    schema_version: Literal[1] = 1
     name: str = Field("scene", pattern=r"^[\w.-]+$", description="run name (a file-name stem)")
     seed: int = Field(0, ge=0)
     particles: ParticlesConfig

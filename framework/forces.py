@@ -31,7 +31,8 @@ import numpy as np
 from framework.neighbours import Pairs
 
 if TYPE_CHECKING:
-    from framework.state import State
+    from framework.dynamics import Motion
+    from framework.state import ContactStore, State
 
 
 @dataclass
@@ -145,3 +146,54 @@ class ForceModel:
             rate-proportional sources).
         """
         return np.zeros((2, 2))
+
+
+class ContactModel(ForceModel):
+    """A force model that owns the contact history (at most one per scene).
+
+    Besides contributing forces it creates, keeps and breaks contacts after
+    every move and exposes what the integrator and the snapshot need.
+
+    Attributes
+    ----------
+    kn, kt : float
+        Normal and tangential stiffness [F0 / a] (times the pair's mean radius).
+    """
+
+    kn: float
+    kt: float
+
+    @property
+    def tangential(self) -> bool:
+        """Whether tangential springs (stretch history) exist."""
+        raise NotImplementedError
+
+    def empty_store(self) -> ContactStore:
+        """The contact store of a state without contacts."""
+        raise NotImplementedError
+
+    def update_contacts(self, state: State, pairs: Pairs) -> None:
+        """Create, keep and break contacts for a new pair table and apply the friction law."""
+        raise NotImplementedError
+
+    def tangential_velocity(
+        self, evaluation: Evaluation, velocity: np.ndarray, shear_rate: float
+    ) -> np.ndarray:
+        """Relative tangential surface velocity of each contact [a gd0]."""
+        raise NotImplementedError
+
+    def forces(self, evaluation: Evaluation) -> Any:
+        """Per-evaluation contact products (normal and tangential forces, ...)."""
+        raise NotImplementedError
+
+    def total_force_on_i(self, evaluation: Evaluation, motion: Motion) -> np.ndarray:
+        """Total contact force on i from j at the given motion [F0]."""
+        raise NotImplementedError
+
+    def is_frictional(self, state: State) -> np.ndarray:
+        """Mask of frictional contacts."""
+        raise NotImplementedError
+
+    def is_sliding(self, state: State) -> np.ndarray:
+        """Mask of sliding contacts."""
+        raise NotImplementedError

@@ -80,7 +80,21 @@ class Pairs:
 
 
 @njit(cache=True, inline="always")
-def _consider(i, j, positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k, count):
+def _consider(
+    i: int,
+    j: int,
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    scale: float,
+    out_i: np.ndarray,
+    out_j: np.ndarray,
+    out_r: np.ndarray,
+    out_k: np.ndarray,
+    count: int,
+) -> int:
     rx, ry, k = minimal_image_pair(
         positions[j, 0] - positions[i, 0], positions[j, 1] - positions[i, 1], lx, ly, offset
     )
@@ -97,7 +111,18 @@ def _consider(i, j, positions, radii, lx, ly, offset, scale, out_i, out_j, out_r
 
 
 @njit(cache=True)
-def _all_pairs(positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k):
+def _all_pairs(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    scale: float,
+    out_i: np.ndarray,
+    out_j: np.ndarray,
+    out_r: np.ndarray,
+    out_k: np.ndarray,
+) -> int:
     n = positions.shape[0]
     count = 0
     for i in range(n):
@@ -109,7 +134,20 @@ def _all_pairs(positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out
 
 
 @njit(cache=True)
-def _cell_pairs(positions, radii, lx, ly, offset, scale, ncx, ncy, out_i, out_j, out_r, out_k):
+def _cell_pairs(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    scale: float,
+    ncx: int,
+    ncy: int,
+    out_i: np.ndarray,
+    out_j: np.ndarray,
+    out_r: np.ndarray,
+    out_k: np.ndarray,
+) -> int:
     n = positions.shape[0]
     wx = lx / ncx
     wy = ly / ncy
@@ -245,7 +283,15 @@ def find_pairs(
 
 
 @njit(cache=True)
-def _candidate_geometry(i, j, positions, radii, lx, ly, offset):
+def _candidate_geometry(
+    i: np.ndarray,
+    j: np.ndarray,
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     m = len(i)
     separation = np.empty((m, 2))
     distance = np.empty(m)

@@ -134,19 +134,20 @@ def build_pattern(n_particles: int, i: np.ndarray, j: np.ndarray) -> SparsePatte
 
 @njit(cache=True)
 def _assemble(
-    data,
-    drag,
-    diagonal_base,
-    diagonal_stride,
-    pattern_pair,
-    i,
-    j,
-    blocks,
-    upper_base,
-    upper_stride,
-    lower_base,
-    lower_stride,
-):
+    data: np.ndarray,
+    drag: np.ndarray,
+    diagonal_base: np.ndarray,
+    diagonal_stride: np.ndarray,
+    pattern_pair: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+    blocks: np.ndarray,
+    upper_base: np.ndarray,
+    upper_stride: np.ndarray,
+    lower_base: np.ndarray,
+    lower_stride: np.ndarray,
+) -> None:
+    """Add the drag diagonal and the pair blocks into the CSR data of a pattern."""
     for p in range(drag.shape[0]):
         for a in range(3):
             data[diagonal_base[p] + a * diagonal_stride[p] + a] += drag[p, a]

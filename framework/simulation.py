@@ -29,7 +29,7 @@ import numpy as np
 from framework.control import Control
 from framework.dynamics import EinsteinConvention, Motion, einstein_viscosity, solve_motion
 from framework.errors import InstabilityError, LoopdemError
-from framework.forces import Evaluation, ForceModel
+from framework.forces import ContactModel, Evaluation, ForceModel
 from framework.integrators import Euler, Integrator, StepRule
 from framework.neighbours import NeighbourList, Pairs
 from framework.observer import Observer, RunSummary
@@ -51,7 +51,7 @@ class Simulation:
         Initial state (positions, radii, box, clocks, contact history).
     models : sequence of ForceModel
         Force models, e.g. ``[StokesDrag(), LinearSpringContact(...)]``. At most
-        one contact model (a model with ``update_contacts``).
+        one :class:`~framework.forces.ContactModel`.
     control : Control
         :class:`~framework.control.RateControl` or :class:`~framework.control.StressControl`.
     integrator : Integrator
@@ -111,10 +111,10 @@ class Simulation:
         names = [m.name for m in self.models]
         if len(set(names)) != len(names):
             raise ValueError(f"force model names must be unique, got {names}")
-        contact_models = [m for m in self.models if hasattr(m, "update_contacts")]
+        contact_models = [m for m in self.models if isinstance(m, ContactModel)]
         if len(contact_models) > 1:
             raise ValueError("a scene can have at most one contact model")
-        self.contact_model = contact_models[0] if contact_models else None
+        self.contact_model: ContactModel | None = contact_models[0] if contact_models else None
         self.control = control
         self.integrator = integrator or Euler()
         self.step_rule = step_rule or StepRule()
@@ -363,9 +363,9 @@ class Simulation:
         self._finish(summary, bar)
         return summary
 
-    def _finish(self, summary: RunSummary, bar: object) -> None:
+    def _finish(self, summary: RunSummary, bar: Any) -> None:
         if bar is not None:
-            bar.close()  # type: ignore[attr-defined]
+            bar.close()
         for observer in self.observers:
             observer.on_end(summary)
 
@@ -394,7 +394,7 @@ def _tolerance(strain: float) -> float:
     return _STRAIN_SNAP * max(1.0, abs(strain))
 
 
-def _progress_bar(enabled: bool, total: float | None) -> object:
+def _progress_bar(enabled: bool, total: float | None) -> Any:
     if not enabled:
         return None
     from tqdm import tqdm

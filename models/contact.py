@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from framework.dynamics import Motion
-from framework.forces import Evaluation, ForceModel, Source
+from framework.forces import ContactModel, Evaluation, Source
 from framework.neighbours import Pairs
 from framework.state import NOT_FRICTIONAL, SLIDING, ContactStore, State
 from models.friction import FrictionLaw
@@ -76,7 +76,18 @@ def spring_pair_force(
 
 
 @njit(cache=True)
-def _spring_forces(i, j, normal, separation, overlap, radii, kn, kt, stretch, n_particles):
+def _spring_forces(
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    separation: np.ndarray,
+    overlap: np.ndarray,
+    radii: np.ndarray,
+    kn: float,
+    kt: float,
+    stretch: np.ndarray,
+    n_particles: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     m = len(i)
     generalized = np.zeros((n_particles, 3))
     force_on_i = np.empty((m, 2))
@@ -108,7 +119,15 @@ def _spring_forces(i, j, normal, separation, overlap, radii, kn, kt, stretch, n_
 
 
 @njit(cache=True)
-def relative_tangential_velocity(i, j, normal, separation, radii, velocity, shear_rate):
+def relative_tangential_velocity(
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    separation: np.ndarray,
+    radii: np.ndarray,
+    velocity: np.ndarray,
+    shear_rate: float,
+) -> np.ndarray:
     """Tangential velocity u_t of j's surface relative to i's at each contact (§6.3) [a gd0].
 
     ``u_rel = V_j - V_i + gd r_y e_x - (a_i Omega_i + a_j Omega_j) t`` with the
@@ -134,7 +153,14 @@ def relative_tangential_velocity(i, j, normal, separation, radii, velocity, shea
 
 
 @njit(cache=True)
-def _dashpot_blocks(i, j, normal, radii, normal_coefficient, tangential_coefficient):
+def _dashpot_blocks(
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    radii: np.ndarray,
+    normal_coefficient: float,
+    tangential_coefficient: float,
+) -> np.ndarray:
     m = len(i)
     blocks = np.empty((m, 6, 6))
     coefficients = np.empty(N_PAIR_COEFFICIENTS)
@@ -147,7 +173,16 @@ def _dashpot_blocks(i, j, normal, radii, normal_coefficient, tangential_coeffici
 
 
 @njit(cache=True)
-def _dashpot_forces(i, j, separation, blocks, velocity, shear_rate, affine, n_particles):
+def _dashpot_forces(
+    i: np.ndarray,
+    j: np.ndarray,
+    separation: np.ndarray,
+    blocks: np.ndarray,
+    velocity: np.ndarray,
+    shear_rate: float,
+    affine: bool,
+    n_particles: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dashpot force on i, generalised forces and xF stress sum for given velocities.
 
     The pair velocity vector is (V_i, w_i, V_j, w_j) + affine * shear_rate *
@@ -251,7 +286,7 @@ class ContactForces:
     dashpot_blocks: np.ndarray | None = None
 
 
-class LinearSpringContact(ForceModel):
+class LinearSpringContact(ContactModel):
     r"""Linear normal and tangential springs with a friction law.
 
     Parameters

@@ -31,7 +31,16 @@ from models.lubrication_kernels import (
 
 
 @njit(cache=True)
-def _lubrication_system(i, j, normal, reduced_gap, radii, regularization, model, n_particles):
+def _lubrication_system(
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    reduced_gap: np.ndarray,
+    radii: np.ndarray,
+    regularization: float,
+    model: int,
+    n_particles: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     m = len(i)
     coefficients = np.empty((m, N_PAIR_COEFFICIENTS))
     blocks = np.empty((m, 6, 6))
@@ -57,7 +66,14 @@ def _lubrication_system(i, j, normal, reduced_gap, radii, regularization, model,
 
 
 @njit(cache=True)
-def _velocity_stress(i, j, normal, coefficients, velocity, rotation_stresslet):
+def _velocity_stress(
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    coefficients: np.ndarray,
+    velocity: np.ndarray,
+    rotation_stresslet: int,
+) -> np.ndarray:
     stress = np.zeros((2, 2))
     pair_out = np.empty((2, 3))
     for c in range(len(i)):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,7 +41,7 @@ class Rheology(Observer):
     def __init__(self, every: float = 0.1, at_start: bool = False) -> None:
         super().__init__(every, at_start)
         self.records: list[dict[str, float]] = []
-        self.csv_path = None
+        self.csv_path: Path | None = None
 
     def on_start(self, sim: Simulation) -> None:
         """Note where the CSV goes (``sim.output_dir / "rheology.csv"``)."""
