@@ -1,0 +1,36 @@
+"""Block averages (framework.statistics)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from framework.statistics import block_average, strain_average
+
+
+def test_block_error_of_independent_samples_matches_theory(rng):
+    # for independent Gaussian samples the block standard error estimates sigma / sqrt(n);
+    # over 400 repetitions its mean is within 5 % of the exact value (the estimator's own
+    # scatter with 8 blocks is ~27 % per repetition, so 400 repetitions give ~1.4 %)
+    errors = [block_average(rng.normal(size=800), blocks=8).error for _ in range(400)]
+    assert np.mean(errors) == pytest.approx(1 / np.sqrt(800), rel=0.05)
+
+
+def test_correlated_samples_get_a_larger_error(rng):
+    # an AR(1) series with correlation 0.95 has an error ~sqrt((1+0.95)/(1-0.95)) = 6.2 times
+    # the naive one; blocks of 250 samples capture most of it
+    noise = rng.normal(size=4000)
+    series = np.empty_like(noise)
+    series[0] = noise[0]
+    for k in range(1, len(noise)):
+        series[k] = 0.95 * series[k - 1] + np.sqrt(1 - 0.95**2) * noise[k]
+    naive = series.std() / np.sqrt(len(series))
+    assert block_average(series, blocks=16).error > 3 * naive
+
+
+def test_strain_average_discards_the_transient():
+    strain = np.linspace(0.1, 4.0, 40)
+    values = np.where(strain <= 1.0, 100.0, 2.0)
+    average = strain_average(strain, values, transient=1.0)
+    assert average.mean == 2.0 and average.samples == 30
+    assert block_average(np.array([1.0])).blocks == 1
