@@ -238,6 +238,56 @@ class _Cholmod:
         return np.array(solution)
 
 
+class _ConjugateGradient:
+    """Preconditioned conjugate gradients (3x3 block-Jacobi) to a relative tolerance.
+
+    Offered to chart speed against accuracy (``benchmarks/solvers.py``); the
+    1/gap lubrication conditioning makes it slower than the direct backends.
+    """
+
+    def __init__(self, pattern: SparsePattern, n_rows: int, tolerance: float) -> None:
+        self.pattern = pattern
+        self.n_rows = n_rows
+        self.tolerance = tolerance
+        self.iterations = 0
+
+    def factor(self, data: np.ndarray) -> None:
+        pattern, n = self.pattern, self.n_rows
+        self.matrix = sp.csr_matrix((data, pattern.indices, pattern.indptr), shape=(n, n))
+        entry = (
+            pattern.diagonal_base[:, None, None]
+            + np.arange(3)[None, :, None] * pattern.diagonal_stride[:, None, None]
+            + np.arange(3)[None, None, :]
+        )
+        inverse = np.linalg.inv(data[entry])
+        self.preconditioner = sp.block_diag(list(inverse), format="csr")
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        out = np.empty_like(rhs)
+        for column in range(rhs.shape[1]):
+            count = [0]
+
+            def tick(_: np.ndarray, count: list[int] = count) -> None:
+                count[0] += 1
+
+            out[:, column], info = spla.cg(
+                self.matrix,
+                rhs[:, column],
+                rtol=self.tolerance,
+                atol=0.0,
+                maxiter=20 * self.n_rows,
+                M=self.preconditioner,
+                callback=tick,
+            )
+            self.iterations += count[0]
+            if info != 0:
+                raise SolverError(
+                    f"conjugate gradients did not reach rtol {self.tolerance} in {info} "
+                    "iterations; use a direct backend ('auto')"
+                )
+        return out
+
+
 class ResistanceSolver:
     """Solve ``R_FU V = F`` for several right-hand sides with one factorisation.
 
@@ -245,10 +295,12 @@ class ResistanceSolver:
     ----------
     n_particles : int
         N.
-    backend : {"auto", "cholmod", "superlu"}
-        Sparse factorisation backend (module docstring). ``"auto"`` falls back
-        to SuperLU with a warning when cvxopt is missing; asking for
-        ``"cholmod"`` without cvxopt is an error naming the fix.
+    backend : {"auto", "cholmod", "superlu", "cg"}
+        Sparse backend (module docstring). ``"auto"`` falls back to SuperLU
+        with a warning when cvxopt is missing; asking for ``"cholmod"`` without
+        cvxopt is an error naming the fix. ``"cg"`` is iterative.
+    cg_tolerance : float
+        Relative residual of the ``"cg"`` backend.
 
     Attributes
     ----------
@@ -259,17 +311,21 @@ class ResistanceSolver:
     """
 
     def __init__(
-        self, n_particles: int, backend: str = "auto", timers: Timers | None = None
+        self,
+        n_particles: int,
+        backend: str = "auto",
+        timers: Timers | None = None,
+        cg_tolerance: float = 1e-8,
     ) -> None:
-        if backend not in ("auto", "cholmod", "superlu"):
+        if backend not in ("auto", "cholmod", "superlu", "cg"):
             raise ValueError(
-                f"unknown solver backend {backend!r}; choose 'auto', 'cholmod' or 'superlu'"
+                f"unknown solver backend {backend!r}; choose 'auto', 'cholmod', 'superlu' or 'cg'"
             )
-        if backend != "superlu" and not cholmod_available():
+        self.cg_tolerance = float(cg_tolerance)
+        if backend in ("auto", "cholmod") and not cholmod_available():
             if backend == "cholmod":
                 raise ValueError(
-                    "solver backend 'cholmod' needs cvxopt: pip install cvxopt "
-                    "(or loopdem[fast]), or choose 'superlu'"
+                    "solver backend 'cholmod' needs cvxopt: pip install cvxopt, or choose 'superlu'"
                 )
             warnings.warn(
                 "cvxopt is not installed: the resistance solver falls back to SuperLU "
@@ -277,11 +333,13 @@ class ResistanceSolver:
                 stacklevel=2,
             )
         self.n_particles = n_particles
-        self.backend = "superlu" if backend == "superlu" or not cholmod_available() else "cholmod"
+        if backend == "auto":
+            backend = "cholmod" if cholmod_available() else "superlu"
+        self.backend = backend
         self.counters = SolverCounters()
         self.timers = timers if timers is not None else Timers()
         self.pattern: SparsePattern | None = None
-        self._factorizer: _SuperLU | _Cholmod | None = None
+        self._factorizer: _SuperLU | _Cholmod | _ConjugateGradient | None = None
 
     def solve(
         self,
@@ -328,6 +386,8 @@ class ResistanceSolver:
             if self.backend == "cholmod":
                 self._factorizer = _Cholmod(self.pattern, 3 * n)
                 self.counters.symbolic_analyses += 1
+            elif self.backend == "cg":
+                self._factorizer = _ConjugateGradient(self.pattern, 3 * n, self.cg_tolerance)
             else:
                 self._factorizer = _SuperLU(self.pattern, 3 * n)
         pattern, factorizer = self.pattern, self._factorizer

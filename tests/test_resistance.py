@@ -61,3 +61,13 @@ def test_lubricated_run_is_deterministic():
         runs.append(sim)
     assert np.array_equal(runs[0].state.positions, runs[1].state.positions)
     assert runs[0].state.strain == runs[1].state.strain
+
+
+def test_iterative_backend_meets_its_tolerance():
+    # CG stops at a relative residual of 1e-10; with condition numbers up to ~1e4 the
+    # velocity error is then below 1e-10 * 1e4 = 1e-6 relative to the direct solve
+    direct, iterative = scene("cholmod", n=60), scene("cg", n=60)
+    iterative.solver.cg_tolerance = 1e-10
+    a, b = direct.motion().velocity, iterative.motion().velocity
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-6 * np.abs(a).max())
+    assert iterative.solver._factorizer.iterations > 10

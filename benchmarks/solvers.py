@@ -1,0 +1,101 @@
+"""Sparse solver backends side by side on the same matrices: speed against accuracy.
+
+Matrices: R_FU of the seed's base scene (phi 0.78, sigma~ 3, lubrication, dashpot
+as lubrication at contact) after a short run, at each N. For each backend the
+factorisation + the three solves of one step are timed (best of ``--repeat``).
+The direct backends (CHOLMOD, SuperLU) are compared with conjugate gradients at
+a ladder of tolerances: relative residual, velocity error against CHOLMOD and
+the error of eta_r computed from those velocities. Prints a table, writes
+``docs/figures/solvers.csv`` and ``docs/figures/solvers.png``.
+
+Run: ``python -m benchmarks.solvers [--sizes 1000 8000] [--repeat 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+
+import numpy as np
+
+from benchmarks.common import FIGURES, print_table, seed_scene
+from framework.dynamics import solve_motion
+from framework.forces import Evaluation
+from framework.observables import relative_viscosity
+from framework.resistance import ResistanceSolver
+from framework.simulation import Simulation
+from models.contact import ContactDashpot
+
+TOLERANCES = [1e-2, 1e-4, 1e-6, 1e-8, 1e-10]
+
+
+def one_evaluation(sim: Simulation, solver: ResistanceSolver) -> tuple[float, np.ndarray, float]:
+    """Seconds, velocities and eta_r of one velocity evaluation with ``solver``."""
+    evaluation = Evaluation(sim.state, sim.pairs)
+    started = time.perf_counter()
+    motion = solve_motion(evaluation, sim.models, solver, sim.control, sim.stress_volume)
+    return time.perf_counter() - started, motion.velocity, relative_viscosity(motion)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 8000])
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    rows = []
+    for n in args.sizes:
+        sim = seed_scene(n, stress=3.0, kn=500.0, dashpot=ContactDashpot(relaxation_time=-1.0))
+        sim.run(strain=0.05)
+        reference = None
+        variants = [("cholmod", None), ("superlu", None)] + [("cg", t) for t in TOLERANCES]
+        for backend, tolerance in variants:
+            solver = ResistanceSolver(n, backend, cg_tolerance=tolerance or 1e-8)
+            best = np.inf
+            for _ in range(args.repeat):
+                seconds, velocity, eta = one_evaluation(sim, solver)
+                best = min(best, seconds)
+            if reference is None:
+                reference = (velocity, eta)
+            error = np.abs(velocity - reference[0]).max() / np.abs(reference[0]).max()
+            label = backend if tolerance is None else f"cg rtol={tolerance:g}"
+            rows.append([n, label, 1e3 * best, error, abs(eta - reference[1]) / reference[1]])
+    print("R_FU of the base scene; time of one velocity evaluation (assembly + factor + 3 solves)")
+    headers = ["N", "backend", "ms", "velocity error", "eta_r error"]
+    print_table(headers, rows)
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    with open(FIGURES / "solvers.csv", "w", newline="") as handle:
+        csv.writer(handle).writerows([headers] + rows)
+    plot(rows, args.sizes)
+
+
+def plot(rows: list[list], sizes: list[int]) -> None:
+    """Error of eta_r against time, one panel per N, direct backends marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(sizes), figsize=(5 * len(sizes), 4), squeeze=False)
+    for ax, n in zip(axes[0], sizes, strict=True):
+        mine = [r for r in rows if r[0] == n]
+        cg = [r for r in mine if r[1].startswith("cg")]
+        floor = 1e-16
+        ax.plot([r[2] for r in cg], [max(r[4], floor) for r in cg], "o-", label="CG, rtol ladder")
+        for r in cg:
+            ax.annotate(r[1].split("=")[1], (r[2], max(r[4], floor)), fontsize=7)
+        for r in mine:
+            if not r[1].startswith("cg"):
+                ax.plot(r[2], max(r[4], floor), "s", ms=9, label=r[1])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("ms per velocity evaluation")
+        ax.set_ylabel("relative error of eta_r")
+        ax.set_title(f"N = {n}")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(FIGURES / "solvers.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()
