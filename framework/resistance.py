@@ -6,10 +6,11 @@ blocks the system is diagonal and is solved by division: no sparse matrix is
 ever built (the counters below make that testable).
 
 With pair blocks the matrix is assembled straight into a fixed CSR pattern by
-a numba kernel. The pattern is built from a *candidate* pair table (all pairs
-within the interaction range plus a skin), and reused — including the symbolic
-factorisation where the backend allows it — for as long as every pair that
-carries a block is in it.
+a numba kernel. The pattern is built from the *candidate* pair table (the
+Verlet list: all pairs within the interaction range plus a skin) and reused —
+including the symbolic factorisation where the backend allows it — for as long
+as the candidate list is unchanged. The pattern is thus a function of the
+candidate list alone, which keeps a resumed run bit-identical.
 
 Backends (measured in ``benchmarks/solvers.py``): ``"cholmod"`` — CHOLMOD
 through cvxopt's wheel, supernodal Cholesky with the symbolic analysis done
@@ -380,7 +381,8 @@ class ResistanceSolver:
         index = np.concatenate(pair_index)
         blocks = np.concatenate(pair_blocks)
         keys = candidate_i[index] * n + candidate_j[index]
-        if not self._pattern_covers(keys):
+        candidate_keys = candidate_i * n + candidate_j
+        if self.pattern is None or not np.array_equal(self.pattern.keys, candidate_keys):
             self.pattern = build_pattern(n, candidate_i, candidate_j)
             self.counters.pattern_builds += 1
             if self.backend == "cholmod":
@@ -422,11 +424,3 @@ class ResistanceSolver:
             raise SolverError("the resistance solve produced non-finite velocities")
         return solution.reshape(rhs.shape)
 
-    def _pattern_covers(self, keys: np.ndarray) -> bool:
-        if self.pattern is None:
-            return False
-        pattern_keys = self.pattern.keys
-        if len(pattern_keys) == 0:
-            return len(keys) == 0
-        position = np.minimum(np.searchsorted(pattern_keys, keys), len(pattern_keys) - 1)
-        return bool(np.all(pattern_keys[position] == keys))
