@@ -24,3 +24,15 @@ class InstabilityError(LoopdemError, RuntimeError):
 
 class SolverError(LoopdemError, RuntimeError):
     """The resistance matrix could not be factorised or the shear rate not solved."""
+
+
+class RunInterrupted(LoopdemError):
+    """A run stopped early on request (SIGINT, SIGTERM or its wall-clock limit).
+
+    The current step was finished and every observer's ``on_end`` was called, so
+    logs are closed and a Checkpoint observer has written the state to resume from.
+    """
+
+    def __init__(self, reason: str, signal_number: int | None = None) -> None:
+        super().__init__(reason)
+        self.signal_number = signal_number

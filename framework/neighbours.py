@@ -353,6 +353,36 @@ class NeighbourList:
         """Record a step: largest non-affine displacement [a], strain increment, pair reach [a]."""
         self._travel += 2.0 * max_nonaffine_displacement + abs(strain_change) * reach
 
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The candidate list and the travel since its build (for exact resumes)."""
+        c = self._candidates
+        empty = np.zeros(0, dtype=np.int64)
+        return {
+            "candidate_i": c.i if c is not None else empty,
+            "candidate_j": c.j if c is not None else empty,
+            "has_candidates": np.array(c is not None),
+            "travel": np.array(self._travel),
+            "builds": np.array(self.builds),
+        }
+
+    def load_state_dict(
+        self, state: dict[str, np.ndarray], positions: np.ndarray, radii: np.ndarray,
+        box: LeesEdwardsBox,
+    ) -> None:  # fmt: skip
+        """Restore a candidate list saved by :meth:`state_dict` at the given configuration."""
+        self.builds = int(state["builds"])
+        self._travel = float(state["travel"])
+        if not bool(state["has_candidates"]):
+            self._candidates = None
+            return
+        i = np.asarray(state["candidate_i"], dtype=np.int64)
+        j = np.asarray(state["candidate_j"], dtype=np.int64)
+        separation, distance, normal, gap, reduced_gap, image = _candidate_geometry(
+            i, j, positions, radii, box.lx, box.ly, box.offset
+        )
+        keys = i * len(radii) + j
+        self._candidates = Pairs(i, j, keys, separation, distance, normal, gap, reduced_gap, image)
+
     def invalidate(self) -> None:
         """Force a full search at the next :meth:`pairs` (e.g. after positions were edited)."""
         self._candidates = None

@@ -93,6 +93,13 @@ class Observer:
     def on_end(self, summary: RunSummary) -> None:
         """Call once when ``run`` returns, also after an error (flush, close)."""
 
+    def state_dict(self) -> dict[str, Any]:
+        """Running accumulators to keep in a checkpoint (JSON-serialisable); {} if none."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned (on resume)."""
+
     def publish(self, snapshot: Snapshot, key: str, value: Any) -> None:
         """Share ``value`` with the observers that come after this one in the same sample."""
         snapshot.results[key] = value

@@ -18,6 +18,8 @@ It has no physics of its own; it orders the work of its parts. One step
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time as wallclock
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -26,16 +28,17 @@ from typing import Any
 
 import numpy as np
 
+from framework.box import LeesEdwardsBox
 from framework.control import Control
 from framework.dynamics import EinsteinConvention, Motion, einstein_viscosity, solve_motion
-from framework.errors import InstabilityError, LoopdemError
+from framework.errors import InstabilityError, LoopdemError, RunInterrupted
 from framework.forces import ContactModel, Evaluation, ForceModel
 from framework.integrators import Euler, Integrator, StepRule
 from framework.neighbours import NeighbourList, Pairs
 from framework.observer import Observer, RunSummary
 from framework.resistance import ResistanceSolver
 from framework.snapshot import Snapshot
-from framework.state import State
+from framework.state import ContactStore, State
 from framework.timing import Timers
 
 #: relative tolerance within which a strain target counts as reached
@@ -277,6 +280,67 @@ class Simulation:
         reach = 2.0 * float(self.state.radii.max()) * (1.0 + 0.5 * self.neighbours.max_reduced_gap)
         self.neighbours.moved(max_nonaffine_displacement, strain_change, reach)
 
+    # --- checkpoints ----------------------------------------------------------------
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue this run bit-identically (arrays and scalars).
+
+        The state (positions, angles, radii, box offset, clocks, step, contact
+        history), the Verlet list (the sparse pattern follows from it) and the
+        last step size. Observers' accumulators are saved separately.
+        """
+        state = self.state
+        contacts = state.contacts
+        out = {
+            "positions": state.positions,
+            "angles": state.angles,
+            "radii": state.radii,
+            "box": np.array([state.box.lx, state.box.ly, state.box.offset]),
+            "clocks": np.array([state.time, state.strain, self.last_dt]),
+            "step": np.array(state.step),
+            "contact_keys": contacts.keys,
+            "contact_friction_state": contacts.friction_state,
+        }
+        if contacts.stretch is not None:
+            out["contact_stretch"] = contacts.stretch
+        out.update({f"neighbours_{k}": v for k, v in self.neighbours.state_dict().items()})
+        return out
+
+    def load_state_dict(self, saved: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict` output (the particle count must match)."""
+        if len(saved["radii"]) != self.state.n_particles:
+            raise ValueError(
+                f"checkpoint has {len(saved['radii'])} particles, the simulation "
+                f"{self.state.n_particles}"
+            )
+        lx, ly, offset = (float(v) for v in saved["box"])
+        time, strain, last_dt = (float(v) for v in saved["clocks"])
+        stretch = saved.get("contact_stretch")
+        self.state = State(
+            np.array(saved["positions"]),
+            np.array(saved["angles"]),
+            np.array(saved["radii"]),
+            LeesEdwardsBox(lx, ly, offset),
+            time,
+            strain,
+            int(saved["step"]),
+            ContactStore(
+                np.array(saved["contact_keys"], dtype=np.int64),
+                None if stretch is None else np.array(stretch),
+                np.array(saved["contact_friction_state"], dtype=np.int8),
+            ),
+        )
+        self.last_dt = last_dt
+        neighbours = {
+            k[len("neighbours_") :]: v for k, v in saved.items() if k.startswith("neighbours_")
+        }
+        self.neighbours.load_state_dict(
+            neighbours, self.state.positions, self.state.radii, self.state.box
+        )
+        self.solver = ResistanceSolver(self.state.n_particles, self.solver.backend, self.timers)
+        self._pairs = self.neighbours.pairs(self.state.positions, self.state.radii, self.state.box)
+        self._evaluation = None
+        self._motion = None
+
     # --- running --------------------------------------------------------------------
     def step(self, strain_left: float = math.inf, time_left: float = math.inf) -> float:
         """Take one step (shortened to honour the targets); return dt [1/gd0]."""
@@ -291,6 +355,8 @@ class Simulation:
         time: float | None = None,
         max_steps: int | None = None,
         progress: bool = False,
+        walltime: float | None = None,
+        handle_signals: bool = False,
     ) -> RunSummary:
         """Run for a strain or a time interval, sampling the observers on the way.
 
@@ -304,12 +370,26 @@ class Simulation:
             Stop after this many steps whatever the targets.
         progress : bool
             Show a progress bar (strain done / total, steps/s, current eta_r).
+        walltime : float, optional
+            Wall-clock limit [s]; when reached the run stops as if interrupted.
+        handle_signals : bool
+            Catch SIGINT and SIGTERM: finish the current step, call every
+            observer's ``on_end`` (logs closed, a Checkpoint observer writes the
+            state) and raise :class:`~framework.errors.RunInterrupted`.
 
         Returns
         -------
         RunSummary
             Steps, final strain and time, wall seconds and status; also passed
             to every observer's ``on_end``.
+
+        Raises
+        ------
+        RunInterrupted
+            On a caught signal or the wall-clock limit (after ``on_end``).
+        LoopdemError
+            On a numerical failure (``InstabilityError``, ``SolverError``), after
+            every observer's ``on_end`` saw the summary with status ``"failed"``.
         """
         if strain is None and time is None and max_steps is None:
             raise ValueError("run needs a strain, a time or max_steps")
@@ -325,41 +405,55 @@ class Simulation:
         started = wallclock.perf_counter()
         steps = 0
         bar = _progress_bar(progress, end_strain - state.strain if strain is not None else None)
-        summary = RunSummary(0, state.strain, state.time, 0.0)
+        stop = _StopRequest(handle_signals)
         try:
-            while True:
-                if state.strain >= end_strain * (1 - _STRAIN_SNAP) - _STRAIN_SNAP:
-                    break
-                if state.time >= end_time or (max_steps is not None and steps >= max_steps):
-                    break
-                target = min(schedule + [end_strain]) if schedule else end_strain
-                before = state.strain
-                self.step(target - state.strain, end_time - state.time)
-                steps += 1
-                self._snap_strain(target)
-                due = [k for k, s in enumerate(schedule) if state.strain >= s - _tolerance(s)]
-                if due:
-                    observed = perf_counter()
-                    snap = self.snapshot()
-                    for k in due:
-                        self.observers[k].on_sample(snap)
-                        schedule[k] = self._next_sample(self.observers[k].every)
-                    self.timers.add("observers", perf_counter() - observed)
-                if bar is not None:
-                    bar.update(state.strain - before)
-                    bar.set_postfix(eta_r=f"{self.viscosity():.4g}", refresh=False)
+            with stop:
+                while True:
+                    state = self.state
+                    if state.strain >= end_strain * (1 - _STRAIN_SNAP) - _STRAIN_SNAP:
+                        break
+                    if state.time >= end_time or (max_steps is not None and steps >= max_steps):
+                        break
+                    if stop.reason is None and walltime is not None:
+                        if wallclock.perf_counter() - started >= walltime:
+                            stop.reason = f"wall-clock limit of {walltime:.0f} s reached"
+                    if stop.reason is not None:
+                        raise RunInterrupted(stop.reason, stop.signal_number)
+                    target = min(schedule + [end_strain]) if schedule else end_strain
+                    before = state.strain
+                    self.step(target - state.strain, end_time - state.time)
+                    steps += 1
+                    self._snap_strain(target)
+                    due = [k for k, s in enumerate(schedule) if state.strain >= s - _tolerance(s)]
+                    if due:
+                        observed = perf_counter()
+                        snap = self.snapshot()
+                        for k in due:
+                            self.observers[k].on_sample(snap)
+                            schedule[k] = self._next_sample(self.observers[k].every)
+                        self.timers.add("observers", perf_counter() - observed)
+                    if bar is not None:
+                        bar.update(state.strain - before)
+                        bar.set_postfix(
+                            eta_r=f"{self.viscosity():.4g}",
+                            steps_s=f"{steps / (wallclock.perf_counter() - started):.0f}",
+                            refresh=False,
+                        )
         except (LoopdemError, KeyboardInterrupt) as error:
+            interrupted = isinstance(error, RunInterrupted | KeyboardInterrupt)
             summary = RunSummary(
                 steps,
-                state.strain,
-                state.time,
+                self.state.strain,
+                self.state.time,
                 wallclock.perf_counter() - started,
-                status="interrupted" if isinstance(error, KeyboardInterrupt) else "failed",
-                error=str(error),
+                status="interrupted" if interrupted else "failed",
+                error=str(error) or type(error).__name__,
             )
             self._finish(summary, bar)
             raise
-        summary = RunSummary(steps, state.strain, state.time, wallclock.perf_counter() - started)
+        summary = RunSummary(
+            steps, self.state.strain, self.state.time, wallclock.perf_counter() - started
+        )
         self._finish(summary, bar)
         return summary
 
@@ -388,6 +482,31 @@ class Simulation:
         from framework.observables import build_snapshot
 
         return build_snapshot(self)
+
+
+class _StopRequest:
+    """Turn SIGINT / SIGTERM into a stop request checked between steps."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.reason: str | None = None
+        self.signal_number: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, number: int, frame: Any) -> None:
+        self.signal_number = number
+        self.reason = f"received {signal.Signals(number).name}"
+
+    def __enter__(self) -> _StopRequest:
+        if self.enabled and threading.current_thread() is threading.main_thread():
+            for number in (signal.SIGINT, signal.SIGTERM):
+                self._previous[number] = signal.signal(number, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous.clear()
 
 
 def _tolerance(strain: float) -> float:

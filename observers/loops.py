@@ -842,6 +842,14 @@ class Loops(Observer):
         record["stress_isolated"] = isolated
         self.records.append(record)
 
+    def state_dict(self) -> dict[str, Any]:
+        """The records so far (kept in checkpoints)."""
+        return {"records": self.records}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the records of a checkpoint."""
+        self.records = [dict(r) for r in state.get("records", [])]
+
     def as_arrays(self) -> dict[str, np.ndarray]:
         """Return the records as one array per key (one entry per sample, in order).
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,6 +50,14 @@ class Rheology(Observer):
     def on_sample(self, snapshot: Snapshot) -> None:
         """Append the snapshot's scalars."""
         self.records.append({k: float(v) for k, v in snapshot.scalars.items()})
+
+    def state_dict(self) -> dict[str, Any]:
+        """The records so far (kept in checkpoints)."""
+        return {"records": self.records}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the records of a checkpoint."""
+        self.records = [dict(r) for r in state.get("records", [])]
 
     def columns(self) -> dict[str, np.ndarray]:
         """The records as one array per scalar (NaN where a sample lacks a key)."""

@@ -1,0 +1,116 @@
+"""Checkpoints and exact resumes (framework.checkpoint, observers.checkpoint)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+import numpy as np
+import pytest
+from conftest import make_state
+
+from framework.checkpoint import read_checkpoint, restore
+from framework.control import StressControl
+from framework.errors import ConfigError, InstabilityError, RunInterrupted
+from framework.initial import random_packing
+from framework.integrators import StepRule
+from framework.simulation import Simulation
+from models.contact import ContactDashpot, LinearSpringContact
+from models.friction import CriticalLoad
+from models.lubrication import Lubrication
+from models.stokes_drag import StokesDrag
+from observers.checkpoint import Checkpoint
+from observers.rheology import Rheology
+
+
+def make_sim(directory, every=0.01, step_rule=None):
+    packing = random_packing(60, 0.78, seed=11)
+    state = make_state(packing.positions, packing.radii, packing.lx, packing.ly)
+    contact = LinearSpringContact(kn=1e3, kt=5e2, friction=CriticalLoad(1.0),
+                                  dashpot=ContactDashpot(relaxation_time=1e-3))  # fmt: skip
+    return Simulation(
+        state,
+        [StokesDrag(), Lubrication(), contact],
+        StressControl(5.0),
+        step_rule=step_rule,
+        observers=[Rheology(every=0.005), Checkpoint(every=every, directory=directory)],
+    )
+
+
+def test_resume_is_bit_identical(tmp_path):
+    # 0.04 strain in one go against 0.02 + resume from the checkpoint + 0.02: positions,
+    # contacts (stretch and state), step counts and every logged scalar are identical
+    whole = make_sim(tmp_path / "whole")
+    whole.run(strain=0.04)
+    first = make_sim(tmp_path / "split")
+    first.run(strain=0.02)
+    checkpoint = read_checkpoint(tmp_path / "split")
+    assert checkpoint.header["status"] == "completed" and checkpoint.strain == pytest.approx(0.02)
+    resumed = make_sim(tmp_path / "split")
+    restore(resumed, checkpoint)
+    resumed.run(strain=0.02)
+    assert resumed.state.step == whole.state.step
+    assert np.array_equal(resumed.state.positions, whole.state.positions)
+    assert np.array_equal(resumed.state.angles, whole.state.angles)
+    assert np.array_equal(resumed.state.contacts.keys, whole.state.contacts.keys)
+    assert np.array_equal(resumed.state.contacts.stretch, whole.state.contacts.stretch)
+    assert np.array_equal(
+        resumed.state.contacts.friction_state, whole.state.contacts.friction_state
+    )
+    a, b = whole.observers[0].columns(), resumed.observers[0].columns()
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert len(a["strain"]) == 8
+
+
+def test_checkpoint_keeps_the_previous_one_and_is_atomic(tmp_path):
+    sim = make_sim(tmp_path, every=0.01)
+    sim.run(strain=0.03)
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == ["checkpoint.npz", "checkpoint.prev.npz"]  # no temporary left behind
+    assert read_checkpoint(tmp_path / "checkpoint.prev.npz").strain == pytest.approx(0.03)
+    assert sim.observers[1].written == 4  # three periodic + one at the end
+
+
+def test_restore_refuses_other_observers(tmp_path):
+    sim = make_sim(tmp_path)
+    sim.run(strain=0.01)
+    other = make_sim(tmp_path)
+    other.observers.pop(0)
+    with pytest.raises(ConfigError, match="observers differ"):
+        restore(other, read_checkpoint(tmp_path))
+    with pytest.raises(ConfigError, match="no checkpoint"):
+        read_checkpoint(tmp_path / "elsewhere")
+
+
+def test_sigterm_finishes_the_step_and_checkpoints(tmp_path):
+    sim = make_sim(tmp_path, every=1.0)
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
+    timer.start()
+    try:
+        with pytest.raises(RunInterrupted, match="SIGTERM"):
+            sim.run(strain=10.0, handle_signals=True)
+    finally:
+        timer.cancel()
+    checkpoint = read_checkpoint(tmp_path)
+    assert checkpoint.header["status"] == "interrupted"
+    assert checkpoint.step == sim.state.step > 0
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handler restored
+
+
+def test_walltime_limit_stops_like_an_interrupt(tmp_path):
+    sim = make_sim(tmp_path, every=1.0)
+    with pytest.raises(RunInterrupted, match="wall-clock"):
+        sim.run(strain=10.0, walltime=0.5)
+    assert read_checkpoint(tmp_path).header["status"] == "interrupted"
+
+
+def test_numerical_failure_writes_a_failed_checkpoint(tmp_path):
+    sim = make_sim(tmp_path, every=1.0, step_rule=StepRule(fixed_dt=0.05))
+    with pytest.raises(InstabilityError):
+        sim.run(strain=5.0)
+    failed = read_checkpoint(tmp_path / "checkpoint.failed.npz")
+    assert failed.header["status"] == "failed"
+    assert not (tmp_path / "checkpoint.npz").exists()  # no good state was ever saved
