@@ -103,11 +103,6 @@ class Evaluation:
             raise ValueError(f"two force models both provide the stress part {name!r}")
         self.sources[name] = source
 
-    @property
-    def has_pair_resistance(self) -> bool:
-        """Whether any pair block was added (the system is not diagonal)."""
-        return bool(self.pair_index)
-
 
 class ForceModel:
     """Base class of the swappable force models in :mod:`models`.

@@ -64,20 +64,6 @@ class Pairs:
     def __len__(self) -> int:
         return len(self.i)
 
-    def subset(self, mask: np.ndarray) -> Pairs:
-        """Return the pairs selected by a boolean mask or an index array."""
-        return Pairs(
-            self.i[mask],
-            self.j[mask],
-            self.keys[mask],
-            self.separation[mask],
-            self.distance[mask],
-            self.normal[mask],
-            self.gap[mask],
-            self.reduced_gap[mask],
-            self.image[mask],
-        )
-
 
 @njit(cache=True, inline="always")
 def _consider(
@@ -382,10 +368,6 @@ class NeighbourList:
         )
         keys = i * len(radii) + j
         self._candidates = Pairs(i, j, keys, separation, distance, normal, gap, reduced_gap, image)
-
-    def invalidate(self) -> None:
-        """Force a full search at the next :meth:`pairs` (e.g. after positions were edited)."""
-        self._candidates = None
 
     def pairs(self, positions: np.ndarray, radii: np.ndarray, box: LeesEdwardsBox) -> Pairs:
         """The pair table (candidates with fresh geometry) at the given positions."""

@@ -21,6 +21,7 @@ from models.friction import CriticalLoad
 from models.lubrication import Lubrication
 from models.stokes_drag import StokesDrag
 from observers.checkpoint import Checkpoint
+from observers.loops import Loops
 from observers.rheology import Rheology
 
 
@@ -34,7 +35,11 @@ def make_sim(directory, every=0.01, step_rule=None):
         [StokesDrag(), Lubrication(), contact],
         StressControl(5.0),
         step_rule=step_rule,
-        observers=[Rheology(every=0.005), Checkpoint(every=every, directory=directory)],
+        observers=[
+            Rheology(every=0.005),
+            Loops(every=0.01),
+            Checkpoint(every=every, directory=directory),
+        ],
     )
 
 
@@ -63,6 +68,10 @@ def test_resume_is_bit_identical(tmp_path):
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert len(a["strain"]) == 8
+    loops_a, loops_b = whole.observers[1].as_arrays(), resumed.observers[1].as_arrays()
+    for key in loops_a:
+        np.testing.assert_array_equal(loops_a[key], loops_b[key], err_msg=key)
+    assert len(loops_a["strain"]) == 4
 
 
 def test_checkpoint_keeps_the_previous_one_and_is_atomic(tmp_path):
@@ -71,14 +80,14 @@ def test_checkpoint_keeps_the_previous_one_and_is_atomic(tmp_path):
     files = sorted(p.name for p in tmp_path.iterdir())
     assert files == ["checkpoint.npz", "checkpoint.prev.npz"]  # no temporary left behind
     assert read_checkpoint(tmp_path / "checkpoint.prev.npz").strain == pytest.approx(0.03)
-    assert sim.observers[1].written == 4  # three periodic + one at the end
+    assert sim.observers[2].written == 4  # three periodic + one at the end
 
 
 def test_restore_refuses_other_observers(tmp_path):
     sim = make_sim(tmp_path)
     sim.run(strain=0.01)
     other = make_sim(tmp_path)
-    other.observers.pop(0)
+    other.observers.pop(1)
     with pytest.raises(ConfigError, match="observers differ"):
         restore(other, read_checkpoint(tmp_path))
     with pytest.raises(ConfigError, match="no checkpoint"):
