@@ -2,10 +2,10 @@
 
 Run ``python -m benchmarks.loops`` (about two minutes on two cores). For each
 system size N and target mean degree it builds a dense random bidisperse packing
-(radii 1 and 1.4 in equal numbers, area fraction 0.82, periodic box, relaxed by
-overlap descent), takes as edges the ``N * degree / 2`` pairs with the smallest
-surface gaps (a frictional network of that degree made of the closest contacts),
-and reports:
+(radii 1 and 1.4 in equal areas, area fraction 0.82, periodic box, from
+:func:`framework.initial.random_packing`), takes as edges the ``N * degree / 2``
+pairs with the smallest surface gaps (a frictional network of that degree made of
+the closest contacts), and reports:
 
 - the time per snapshot of :func:`observers.loops.decompose` for each method
   (best of several calls, after a warm-up call that loads the numba cache), and of
@@ -18,120 +18,39 @@ The figure goes to ``docs/figures/loops_benchmark.png``.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
-from framework.box import minimal_image_pair
+from framework.box import LeesEdwardsBox
+from framework.initial import random_packing
+from framework.neighbours import find_pairs
 from framework.snapshot import BoxView, ContactView, Snapshot
 from observers.loops import METHODS, Loops, decompose
 
 SIZES = (500, 2000, 8000, 16000)
 DEGREES = (2.0, 3.0, 4.0)
 AREA_FRACTION = 0.82
-RELAXATION_STEPS = 1500
-#: Largest surface gap of a candidate edge [a]; the degree picks the closest ones.
-CANDIDATE_GAP = 0.6
+#: Largest reduced gap of a candidate edge; the degree picks the closest ones.
+CANDIDATE_REDUCED_GAP = 0.5
 FIGURE = Path(__file__).resolve().parent.parent / "docs" / "figures" / "loops_benchmark.png"
 
 
-@njit(cache=True)
-def _cell_pairs(x, lx, ly, cutoff):
-    """All pairs closer than ``cutoff`` (centre distance) in a periodic box."""
-    n = len(x)
-    nx_cells = max(int(lx / cutoff), 3)
-    ny_cells = max(int(ly / cutoff), 3)
-    head = np.full(nx_cells * ny_cells, -1, dtype=np.int64)
-    following = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        cx = min(int(x[p, 0] / lx * nx_cells), nx_cells - 1)
-        cy = min(int(x[p, 1] / ly * ny_cells), ny_cells - 1)
-        c = cy * nx_cells + cx
-        following[p] = head[c]
-        head[c] = p
-    capacity = 16 * n
-    first = np.empty(capacity, dtype=np.int64)
-    second = np.empty(capacity, dtype=np.int64)
-    count = 0
-    for cy in range(ny_cells):
-        for cx in range(nx_cells):
-            p = head[cy * nx_cells + cx]
-            while p >= 0:
-                for dy in (-1, 0, 1):
-                    for dx in (-1, 0, 1):
-                        c = ((cy + dy) % ny_cells) * nx_cells + (cx + dx) % nx_cells
-                        q = head[c]
-                        while q >= 0:
-                            if q > p:
-                                rx, ry, _ = minimal_image_pair(
-                                    x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], lx, ly, 0.0
-                                )
-                                if rx * rx + ry * ry < cutoff * cutoff:
-                                    if count == capacity:
-                                        capacity *= 2
-                                        first = np.concatenate((first, np.empty_like(first)))
-                                        second = np.concatenate((second, np.empty_like(second)))
-                                    first[count] = p
-                                    second[count] = q
-                                    count += 1
-                            q = following[q]
-                p = following[p]
-    return first[:count], second[:count]
-
-
-@njit(cache=True)
-def _relax(x, radii, lx, ly, first, second, steps):
-    """Overlap descent on a fixed pair list: move each overlapping pair half apart."""
-    move = np.zeros_like(x)
-    for _ in range(steps):
-        move[:] = 0.0
-        for t in range(len(first)):
-            p = first[t]
-            q = second[t]
-            rx, ry, _ = minimal_image_pair(x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], lx, ly, 0.0)
-            dist = math.sqrt(rx * rx + ry * ry)
-            overlap = radii[p] + radii[q] - dist
-            if overlap > 0.0:
-                f = 0.25 * overlap / dist
-                move[p, 0] -= f * rx
-                move[p, 1] -= f * ry
-                move[q, 0] += f * rx
-                move[q, 1] += f * ry
-        for p in range(len(x)):
-            x[p, 0] = (x[p, 0] + move[p, 0]) % lx
-            x[p, 1] = (x[p, 1] + move[p, 1]) % ly
-
-
 def dense_packing(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Random bidisperse disks relaxed towards no overlap.
-
-    Parameters
-    ----------
-    n : int
-        Number of disks.
-    seed : int
-        Random seed.
+    """A relaxed random bidisperse packing (:func:`framework.initial.random_packing`).
 
     Returns
     -------
     positions : (n, 2) float
         Centres [a] in the square periodic box.
     radii : (n,) float
-        Radii [a] (1 and 1.4).
+        Radii [a] (1 and 1.4, equal areas).
     side : float
         Box side [a].
     """
-    rng = np.random.default_rng(seed)
-    radii = np.where(np.arange(n) < n // 2, 1.0, 1.4)
-    side = math.sqrt(np.sum(np.pi * radii**2) / AREA_FRACTION)
-    x = rng.uniform(0.0, side, (n, 2))
-    for _ in range(RELAXATION_STEPS // 100):  # refresh the pair list as disks move
-        first, second = _cell_pairs(x, side, side, 2.8 + 1.0)
-        _relax(x, radii, side, side, first, second, 100)
-    return x, radii, side
+    packing = random_packing(n, AREA_FRACTION, seed=seed)
+    return packing.positions, packing.radii, packing.lx
 
 
 def closest_contacts(
@@ -148,12 +67,10 @@ def closest_contacts(
     largest_gap : float
         Surface gap of the last pair taken [a] (the threshold that gives the degree).
     """
-    first, second = _cell_pairs(x, side, side, 2.8 + CANDIDATE_GAP)
-    r = x[second] - x[first]
-    r -= side * np.round(r / side)
-    gap = np.hypot(r[:, 0], r[:, 1]) - radii[first] - radii[second]
-    chosen = np.argsort(gap, kind="stable")[: int(round(degree * len(x) / 2))]
-    return np.column_stack([first[chosen], second[chosen]]), r[chosen], float(gap[chosen[-1]])
+    pairs = find_pairs(x, radii, LeesEdwardsBox(side, side), CANDIDATE_REDUCED_GAP)
+    chosen = np.argsort(pairs.gap, kind="stable")[: int(round(degree * len(x) / 2))]
+    edges = np.column_stack([pairs.i[chosen], pairs.j[chosen]])
+    return edges, pairs.separation[chosen], float(pairs.gap[chosen[-1]])
 
 
 def snapshot_of(x: np.ndarray, side: float, edges: np.ndarray, separations: np.ndarray):
