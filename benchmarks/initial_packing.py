@@ -19,12 +19,13 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from framework.initial import (
-    NEIGHBOUR_SKIN,
-    _neighbour_pairs,
-    minimum_surface_gap,
-    random_packing,
-)
+from framework.initial import NEIGHBOUR_SKIN, minimum_surface_gap, random_packing
+from framework.neighbours import search_pairs
+
+
+def cell_list_pairs(positions, radii, lx, ly, skin):
+    """Pairs with ``|r| <= a_i + a_j + skin`` from loopdem's cell list (offset 0)."""
+    return search_pairs(positions, radii, lx, ly, 0.0, 1.0, skin)
 
 
 def best_time(function, repeats: int) -> float:
@@ -55,7 +56,7 @@ def neighbour_table(sizes, area_fraction: float) -> None:
     for n in sizes:
         packing = random_packing(n, area_fraction, seed=0)
         args = (packing.positions, packing.radii, packing.lx, packing.ly, NEIGHBOUR_SKIN)
-        first, second = _neighbour_pairs(*args)
+        first, second = cell_list_pairs(*args)
         reference = kdtree_pairs(*args)
         same = {*zip(first.tolist(), second.tolist(), strict=True)} == {
             *map(tuple, reference.tolist())
@@ -63,7 +64,7 @@ def neighbour_table(sizes, area_fraction: float) -> None:
         if not same:
             raise RuntimeError("cell list and cKDTree found different pairs")
         repeats = 20 if n <= 4000 else 5
-        t_cells = best_time(lambda args=args: _neighbour_pairs(*args), repeats)
+        t_cells = best_time(lambda args=args: cell_list_pairs(*args), repeats)
         t_tree = best_time(lambda args=args: kdtree_pairs(*args), repeats)
         print(
             f"{n:>7} {len(first):>8} {1e3 * t_cells:>15.3f} {1e3 * t_tree:>13.3f} "

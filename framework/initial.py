@@ -62,6 +62,7 @@ from numba import njit
 
 from framework.box import LeesEdwardsBox, minimal_image_pair
 from framework.errors import LoopdemError
+from framework.neighbours import search_pairs
 
 __all__ = [
     "ANNEAL_SHRINK",
@@ -354,114 +355,6 @@ def _wrap_positions(positions: np.ndarray, lx: float, ly: float) -> None:
 
 
 @njit(cache=True)
-def _pairs_all(
-    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float, skin: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs with ``|r| < a_i + a_j + skin`` by testing every pair (small boxes)."""
-    n = positions.shape[0]
-    count = 0
-    for sweep in range(2):
-        if sweep == 1:
-            first = np.empty(count, dtype=np.int64)
-            second = np.empty(count, dtype=np.int64)
-            count = 0
-        for i in range(n):
-            for j in range(i + 1, n):
-                rx, ry, _ = minimal_image_pair(
-                    positions[j, 0] - positions[i, 0],
-                    positions[j, 1] - positions[i, 1],
-                    lx,
-                    ly,
-                    0.0,
-                )
-                reach = radii[i] + radii[j] + skin
-                if rx * rx + ry * ry < reach * reach:
-                    if sweep == 1:
-                        first[count] = i
-                        second[count] = j
-                    count += 1
-    return first, second
-
-
-@njit(cache=True)
-def _pairs_cell_list(
-    positions: np.ndarray,
-    radii: np.ndarray,
-    lx: float,
-    ly: float,
-    skin: float,
-    cells_x: int,
-    cells_y: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs with ``|r| < a_i + a_j + skin`` from a periodic cell list.
-
-    Positions must be wrapped into the box; the cells (``cells_x x cells_y``, at least
-    3 x 3) must be at least ``2 max(a) + skin`` wide. Each pair is found once through
-    the half stencil (own cell, right, and the three cells above).
-    """
-    n = positions.shape[0]
-    n_cells = cells_x * cells_y
-    head = np.full(n_cells, -1, dtype=np.int64)
-    following = np.full(n, -1, dtype=np.int64)
-    for i in range(n - 1, -1, -1):  # lists in ascending particle order
-        cx = min(int(positions[i, 0] / lx * cells_x), cells_x - 1)
-        cy = min(int(positions[i, 1] / ly * cells_y), cells_y - 1)
-        cell = cx + cells_x * cy
-        following[i] = head[cell]
-        head[cell] = i
-    stencil_x = (0, 1, -1, 0, 1)
-    stencil_y = (0, 0, 1, 1, 1)
-    count = 0
-    first = np.empty(0, dtype=np.int64)
-    second = np.empty(0, dtype=np.int64)
-    for sweep in range(2):
-        if sweep == 1:
-            first = np.empty(count, dtype=np.int64)
-            second = np.empty(count, dtype=np.int64)
-            count = 0
-        for cy in range(cells_y):
-            for cx in range(cells_x):
-                cell = cx + cells_x * cy
-                for s in range(5):
-                    other = (cx + stencil_x[s]) % cells_x + cells_x * (
-                        (cy + stencil_y[s]) % cells_y
-                    )
-                    i = head[cell]
-                    while i >= 0:
-                        j = following[i] if s == 0 else head[other]
-                        while j >= 0:
-                            rx, ry, _ = minimal_image_pair(
-                                positions[j, 0] - positions[i, 0],
-                                positions[j, 1] - positions[i, 1],
-                                lx,
-                                ly,
-                                0.0,
-                            )
-                            reach = radii[i] + radii[j] + skin
-                            if rx * rx + ry * ry < reach * reach:
-                                if sweep == 1:
-                                    first[count] = min(i, j)
-                                    second[count] = max(i, j)
-                                count += 1
-                            j = following[j]
-                        i = following[i]
-    return first, second
-
-
-@njit(cache=True)
-def _neighbour_pairs(
-    positions: np.ndarray, radii: np.ndarray, lx: float, ly: float, skin: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs closer than ``a_i + a_j + skin`` (positions must be wrapped)."""
-    cell_side = 2.0 * radii.max() + skin
-    cells_x = int(lx / cell_side)
-    cells_y = int(ly / cell_side)
-    if cells_x < 3 or cells_y < 3:
-        return _pairs_all(positions, radii, lx, ly, skin)
-    return _pairs_cell_list(positions, radii, lx, ly, skin, cells_x, cells_y)
-
-
-@njit(cache=True)
 def _overlap_forces(
     positions: np.ndarray,
     radii: np.ndarray,
@@ -557,7 +450,7 @@ def _fire_relax(
     velocities = np.zeros((n, 2))
     forces = np.zeros((n, 2))
     _wrap_positions(positions, lx, ly)
-    first, second = _neighbour_pairs(positions, radii, lx, ly, skin)
+    first, second = search_pairs(positions, radii, lx, ly, 0.0, 1.0, skin)
     reference = positions.copy()
     rebuilds = 1
     energy, max_overlap = _overlap_forces(positions, radii, lx, ly, first, second, forces)
@@ -623,7 +516,7 @@ def _fire_relax(
             displacement_max2 = max(displacement_max2, dx * dx + dy * dy)
         if displacement_max2 > half_skin2:
             _wrap_positions(positions, lx, ly)
-            first, second = _neighbour_pairs(positions, radii, lx, ly, skin)
+            first, second = search_pairs(positions, radii, lx, ly, 0.0, 1.0, skin)
             reference[:] = positions
             rebuilds += 1
         energy, max_overlap = _overlap_forces(positions, radii, lx, ly, first, second, forces)
@@ -669,7 +562,7 @@ def _minimum_gap_and_scale(
     wrapped = positions.copy()
     _wrap_positions(wrapped, lx, ly)
     skin = NEIGHBOUR_SKIN
-    first, second = _neighbour_pairs(wrapped, radii, lx, ly, skin)
+    first, second = search_pairs(wrapped, radii, lx, ly, 0.0, 1.0, skin)
     gap_min = np.inf
     ratio_min = np.inf
     for p in range(first.shape[0]):

@@ -75,23 +75,19 @@ def _consider(
     ly: float,
     offset: float,
     scale: float,
+    extra: float,
     out_i: np.ndarray,
     out_j: np.ndarray,
-    out_r: np.ndarray,
-    out_k: np.ndarray,
     count: int,
 ) -> int:
-    rx, ry, k = minimal_image_pair(
+    rx, ry, _ = minimal_image_pair(
         positions[j, 0] - positions[i, 0], positions[j, 1] - positions[i, 1], lx, ly, offset
     )
-    reach = (radii[i] + radii[j]) * scale
+    reach = (radii[i] + radii[j]) * scale + extra
     if rx * rx + ry * ry <= reach * reach:
         if count < out_i.shape[0]:
             out_i[count] = i
             out_j[count] = j
-            out_r[count, 0] = rx
-            out_r[count, 1] = ry
-            out_k[count] = k
         count += 1
     return count
 
@@ -104,17 +100,16 @@ def _all_pairs(
     ly: float,
     offset: float,
     scale: float,
+    extra: float,
     out_i: np.ndarray,
     out_j: np.ndarray,
-    out_r: np.ndarray,
-    out_k: np.ndarray,
 ) -> int:
     n = positions.shape[0]
     count = 0
     for i in range(n):
         for j in range(i + 1, n):
             count = _consider(
-                i, j, positions, radii, lx, ly, offset, scale, out_i, out_j, out_r, out_k, count
+                i, j, positions, radii, lx, ly, offset, scale, extra, out_i, out_j, count
             )
     return count
 
@@ -127,12 +122,11 @@ def _cell_pairs(
     ly: float,
     offset: float,
     scale: float,
+    extra: float,
     ncx: int,
     ncy: int,
     out_i: np.ndarray,
     out_j: np.ndarray,
-    out_r: np.ndarray,
-    out_k: np.ndarray,
 ) -> int:
     n = positions.shape[0]
     wx = lx / ncx
@@ -183,27 +177,63 @@ def _cell_pairs(
                         j = members[b]
                         if j > i:
                             count = _consider(
-                                i,
-                                j,
-                                positions,
-                                radii,
-                                lx,
-                                ly,
-                                offset,
-                                scale,
-                                out_i,
-                                out_j,
-                                out_r,
-                                out_k,
-                                count,
-                            )
+                                i, j, positions, radii, lx, ly, offset, scale, extra,
+                                out_i, out_j, count,
+                            )  # fmt: skip
     return count
 
 
-def _cell_grid(box: LeesEdwardsBox, reach: float) -> tuple[int, int]:
-    ncx = int(box.lx // reach) if reach > 0 else 0
-    ncy = int(box.ly // reach) if reach > 0 else 0
-    return ncx, ncy
+@njit(cache=True)
+def search_pairs(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    scale: float,
+    extra: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs with ``|r| <= (a_i + a_j) scale + extra`` (numba kernel, callable from numba).
+
+    ``r`` is the minimal Lees–Edwards image (offset ``offset``; 0 for a plain
+    periodic box). A cell list with cells at least one reach wide (4 cells along
+    x and 3 along y at least; otherwise every pair is tested).
+
+    Parameters
+    ----------
+    positions : (N, 2) float array
+        Centres [a], wrapped into ``[0, lx) x [0, ly)``.
+    radii : (N,) float array
+        Radii [a].
+    lx, ly, offset : float
+        Box sides and shear offset [a].
+    scale, extra : float
+        The reach of a pair is ``(a_i + a_j) scale + extra`` [a].
+
+    Returns
+    -------
+    i, j : (M,) int64 arrays
+        Pairs with ``i < j``, sorted by the key ``i * N + j``.
+    """
+    n = positions.shape[0]
+    reach = 2.0 * radii.max() * scale + extra
+    ncx = int(lx // reach)
+    ncy = int(ly // reach)
+    capacity = max(4 * n, 16)
+    while True:
+        out_i = np.empty(capacity, dtype=np.int64)
+        out_j = np.empty(capacity, dtype=np.int64)
+        if ncx >= 4 and ncy >= 3:
+            count = _cell_pairs(
+                positions, radii, lx, ly, offset, scale, extra, ncx, ncy, out_i, out_j
+            )
+        else:
+            count = _all_pairs(positions, radii, lx, ly, offset, scale, extra, out_i, out_j)
+        if count <= capacity:
+            break
+        capacity = 2 * count
+    order = np.argsort(out_i[:count] * n + out_j[:count])
+    return out_i[:count][order], out_j[:count][order]
 
 
 def find_pairs(
@@ -211,7 +241,6 @@ def find_pairs(
     radii: np.ndarray,
     box: LeesEdwardsBox,
     max_reduced_gap: float,
-    capacity_hint: int = 0,
 ) -> Pairs:
     """Find every pair whose reduced gap is at most ``max_reduced_gap``.
 
@@ -225,15 +254,12 @@ def find_pairs(
         The sheared periodic box.
     max_reduced_gap : float
         Largest reduced gap ``xi`` kept (0 keeps contacts only).
-    capacity_hint : int
-        Expected number of pairs (sizes the first buffer; it grows if needed).
 
     Returns
     -------
     Pairs
         The pair table, sorted by key.
     """
-    n = len(radii)
     scale = 1.0 + 0.5 * max_reduced_gap
     reach = 2.0 * float(radii.max()) * scale
     if reach > 0.5 * min(box.lx, box.ly):
@@ -241,31 +267,8 @@ def find_pairs(
             f"the box ({box.lx:.4g} x {box.ly:.4g} a) is too small for an interaction range of "
             f"{reach:.4g} a: each side must exceed twice the range; use more particles"
         )
-    ncx, ncy = _cell_grid(box, reach)
-    capacity = max(capacity_hint, 4 * n, 16)
-    while True:
-        out_i = np.empty(capacity, dtype=np.int64)
-        out_j = np.empty(capacity, dtype=np.int64)
-        out_r = np.empty((capacity, 2), dtype=np.float64)
-        out_k = np.empty(capacity, dtype=np.int64)
-        if ncx >= 4 and ncy >= 3:
-            count = _cell_pairs(
-                positions, radii, box.lx, box.ly, box.offset, scale, ncx, ncy,
-                out_i, out_j, out_r, out_k,
-            )  # fmt: skip
-        else:
-            count = _all_pairs(
-                positions, radii, box.lx, box.ly, box.offset, scale, out_i, out_j, out_r, out_k
-            )
-        if count <= capacity:
-            break
-        capacity = 2 * count
-    keys = out_i[:count] * n + out_j[:count]
-    order = np.argsort(keys, kind="stable")
-    return make_pairs(
-        out_i[:count][order], out_j[:count][order], out_r[:count][order],
-        out_k[:count][order], radii,
-    )  # fmt: skip
+    i, j = search_pairs(positions, radii, box.lx, box.ly, box.offset, scale, 0.0)
+    return pair_table(i, j, positions, radii, box)
 
 
 @njit(cache=True)
@@ -301,6 +304,16 @@ def _candidate_geometry(
         reduced_gap[c] = 2.0 * (r - contact) / contact
         image[c] = k
     return separation, distance, normal, gap, reduced_gap, image
+
+
+def pair_table(
+    i: np.ndarray, j: np.ndarray, positions: np.ndarray, radii: np.ndarray, box: LeesEdwardsBox
+) -> Pairs:
+    """The :class:`Pairs` table of the pairs ``(i, j)`` (sorted by key) at the given positions."""
+    separation, distance, normal, gap, reduced_gap, image = _candidate_geometry(
+        i, j, positions, radii, box.lx, box.ly, box.offset
+    )
+    return Pairs(i, j, i * len(radii) + j, separation, distance, normal, gap, reduced_gap, image)
 
 
 class NeighbourList:
@@ -363,59 +376,15 @@ class NeighbourList:
             return
         i = np.asarray(state["candidate_i"], dtype=np.int64)
         j = np.asarray(state["candidate_j"], dtype=np.int64)
-        separation, distance, normal, gap, reduced_gap, image = _candidate_geometry(
-            i, j, positions, radii, box.lx, box.ly, box.offset
-        )
-        keys = i * len(radii) + j
-        self._candidates = Pairs(i, j, keys, separation, distance, normal, gap, reduced_gap, image)
+        self._candidates = pair_table(i, j, positions, radii, box)
 
     def pairs(self, positions: np.ndarray, radii: np.ndarray, box: LeesEdwardsBox) -> Pairs:
         """The pair table (candidates with fresh geometry) at the given positions."""
         # skin distance of the smallest pair: (a_i + a_j) skin / 2 >= min radius * skin
         skin_distance = float(radii.min()) * self.skin
         if self._candidates is None or self._travel >= skin_distance:
-            hint = len(self._candidates) if self._candidates is not None else 0
-            self._candidates = find_pairs(
-                positions, radii, box, self.max_reduced_gap + self.skin, capacity_hint=hint
-            )
+            self._candidates = find_pairs(positions, radii, box, self.max_reduced_gap + self.skin)
             self._travel = 0.0
             self.builds += 1
             return self._candidates
-        c = self._candidates
-        separation, distance, normal, gap, reduced_gap, image = _candidate_geometry(
-            c.i, c.j, positions, radii, box.lx, box.ly, box.offset
-        )
-        return Pairs(c.i, c.j, c.keys, separation, distance, normal, gap, reduced_gap, image)
-
-
-def make_pairs(
-    i: np.ndarray, j: np.ndarray, separation: np.ndarray, image: np.ndarray, radii: np.ndarray
-) -> Pairs:
-    """Build a :class:`Pairs` table from pair indices and minimal-image separations.
-
-    Parameters
-    ----------
-    i, j : (M,) int arrays
-        Pair indices with ``i < j``, sorted by ``i * N + j``.
-    separation : (M, 2) float array
-        ``r = x_j - x_i`` [a].
-    image : (M,) int array
-        Lees–Edwards image index of j.
-    radii : (N,) float array
-        Radii [a].
-    """
-    distance = np.sqrt(np.einsum("ij,ij->i", separation, separation))
-    normal = separation / distance[:, None]
-    contact_distance = radii[i] + radii[j]
-    gap = distance - contact_distance
-    return Pairs(
-        i=i,
-        j=j,
-        keys=i * len(radii) + j,
-        separation=separation,
-        distance=distance,
-        normal=normal,
-        gap=gap,
-        reduced_gap=2.0 * gap / contact_distance,
-        image=image,
-    )
+        return pair_table(self._candidates.i, self._candidates.j, positions, radii, box)
