@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from framework.box import LeesEdwardsBox, minimal_image_pair
-from framework.errors import LoopdemError
+from framework.errors import ConfigError
 from framework.neighbours import search_pairs
 
 __all__ = [
@@ -139,11 +139,11 @@ _STATUS_JAMMED = 1
 _STATUS_STEP_LIMIT = 2
 
 
-class JammingError(LoopdemError, RuntimeError):
+class JammingError(ConfigError, RuntimeError):
     """The requested area fraction could not be reached without overlaps."""
 
 
-class ConfigurationFileError(LoopdemError, ValueError):
+class ConfigurationFileError(ConfigError):
     """A configuration file is malformed or inconsistent with its own header."""
 
 
