@@ -3,6 +3,8 @@
 # Stokes drag + linear springs with the Critical Load Model (mu = 1), stress
 # control at sigma~ = 5 (sigma0 units), Euler with disp_max = 1e-3.
 # Runs in about a minute on 2 cores: `loopdem run configs/quickstart.yaml`.
+# Leaves runs/quickstart/run.mcap (the run log: `loopdem info`, framework.io.read_run)
+# and runs/quickstart/run.rrd (open it with `rerun runs/quickstart/run.rrd`).
 schema_version: 1
 name: quickstart
 seed: 1
@@ -29,3 +31,10 @@ run:
 observers:
   - type: rheology
     every: 0.02
+  - type: loops          # before the loggers, which log and draw its loops
+    every: 0.05
+  - type: mcap
+    every: 0.05
+    scalars_every: 0.01
+  - type: rerun
+    every: 0.05

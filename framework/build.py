@@ -119,6 +119,8 @@ def build_integrator(scene: SceneConfig) -> tuple[Integrator, StepRule]:
 BUILTIN_OBSERVERS = {
     "rheology": "observers.rheology:Rheology",
     "loops": "observers.loops:Loops",
+    "mcap": "observers.mcap_log:McapLog",
+    "rerun": "observers.rerun_log:RerunLog",
 }
 
 

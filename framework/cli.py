@@ -1,9 +1,10 @@
 """The ``loopdem`` command line.
 
-``loopdem run SCENE.yaml [--strain X] [--out DIR] [--overwrite] [--set key=value ...]``
+``loopdem run SCENE.yaml [--strain X] [--out DIR] [--overwrite] [--set key=value ...] [--live]``
 runs a scene; ``loopdem validate SCENE.yaml`` checks it; ``loopdem schema``
-prints the JSON schema of scene files. Exit codes: 0 success, 2 bad input,
-3 numerical failure, 130 interrupted.
+prints the JSON schema of scene files; ``loopdem info RUN.mcap`` summarises a run
+log; ``loopdem replay RUN.mcap [-o RUN.rrd]`` rebuilds a rerun recording from it.
+Exit codes: 0 success, 2 bad input, 3 numerical failure, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ def command_run(args: argparse.Namespace) -> int:
     from framework.build import build_simulation
 
     scene = load_scene(args.scene, _overrides(args.set or [], args.strain))
+    if args.live:
+        scene = _streaming(scene)
     out = Path(args.out) if args.out else Path("runs") / scene.name
     _prepare_output(out, args.overwrite)
     (out / "scene.resolved.yaml").write_text(dump_scene(scene))
@@ -90,6 +93,69 @@ def command_run(args: argparse.Namespace) -> int:
         print(line)
     written = sorted(p.name for p in out.iterdir())
     print("wrote: " + ", ".join(written))
+    return 0
+
+
+def _streaming(scene: SceneConfig) -> SceneConfig:
+    """The scene with every rerun observer switched to streaming (``--live``)."""
+    if not any(o.type == "rerun" for o in scene.observers):
+        raise ConfigError("--live: the scene has no rerun observer; add '- {type: rerun}'")
+    observers = [
+        o.model_copy(update={"live": True}) if o.type == "rerun" else o for o in scene.observers
+    ]
+    return scene.model_copy(update={"observers": observers})
+
+
+def command_info(args: argparse.Namespace) -> int:
+    """Summarise an MCAP run log: scene, samples, strain range, completeness."""
+    from framework.io import read_run
+
+    path = Path(args.log)
+    if not path.is_file():
+        raise ConfigError(f"run log {str(path)!r} does not exist")
+    try:
+        run = read_run(path)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+    header = run.header
+    print(f"file      {path} ({path.stat().st_size / 1e6:.3g} MB)")
+    if run.complete:
+        print(f"state     complete (run {run.status or 'status unknown'})")
+    else:
+        print(f"state     recovered: the writer did not finish the file ({run.problem})")
+        if run.dropped_samples:
+            print(f"          {run.dropped_samples} incomplete sample(s) dropped")
+    if header is not None:
+        print(f"particles {header.n_particles} in a {header.box_lx:.6g} x {header.box_ly:.6g} box")
+    strain = run.strain
+    if run.n_samples:
+        print(f"samples   {run.n_samples}, strain {strain[0]:.6g} .. {strain[-1]:.6g}")
+    else:
+        print("samples   0")
+    with_loops = sum(c is not None for c in run.cycles)
+    print(f"loops     in {with_loops} sample(s); fine scalars: {len(run.fine.get('strain', []))}")
+    if header is not None and header.scene is not None:
+        print(f"scene     {header.scene.name!r} (resolved):")
+        for line in dump_scene(header.scene).splitlines():
+            print(f"  {line}")
+    return 0
+
+
+def command_replay(args: argparse.Namespace) -> int:
+    """Rebuild a rerun recording from an MCAP run log."""
+    from observers.rerun_log import replay
+
+    path = Path(args.log)
+    if not path.is_file():
+        raise ConfigError(f"run log {str(path)!r} does not exist")
+    target = Path(args.output) if args.output else path.with_suffix(".rrd")
+    if target.exists() and not args.overwrite:
+        raise ConfigError(f"{str(target)!r} exists; choose another -o or pass --overwrite")
+    try:
+        written = replay(path, target)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+    print(f"loopdem: wrote {written} (open it with: rerun {written})")
     return 0
 
 
@@ -118,12 +184,23 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="reuse a non-empty output folder")
     run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scene key")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--live", action="store_true", help="rerun observers stream to a running viewer"
+    )
     run.set_defaults(func=command_run)
     validate = sub.add_parser("validate", help="check a scene file")
     validate.add_argument("scene")
     validate.set_defaults(func=command_validate)
     schema = sub.add_parser("schema", help="print the scene JSON schema")
     schema.set_defaults(func=command_schema)
+    info = sub.add_parser("info", help="summarise an MCAP run log")
+    info.add_argument("log", help="RUN.mcap")
+    info.set_defaults(func=command_info)
+    replay = sub.add_parser("replay", help="rebuild a rerun recording from an MCAP run log")
+    replay.add_argument("log", help="RUN.mcap")
+    replay.add_argument("-o", "--output", help="RUN.rrd to write (default: next to RUN.mcap)")
+    replay.add_argument("--overwrite", action="store_true", help="replace an existing RUN.rrd")
+    replay.set_defaults(func=command_replay)
     return parser
 
 

@@ -195,6 +195,35 @@ class LoopsObserverConfig(_ObserverBase):
     method: Literal["paper", "cycle_basis", "faces"] = "paper"
 
 
+class McapObserverConfig(_ObserverBase):
+    """MCAP run log (observers.mcap_log.McapLog): scene, scalars, loops, particles, contacts."""
+
+    type: Literal["mcap"]
+    filename: str = Field("run.mcap", pattern=r"\.mcap$", description="file in the output folder")
+    scalars_every: float | None = Field(
+        None, gt=0.0, description="finer strain interval of /rheology/fine, <= every"
+    )
+    chunk_size_kib: int = Field(128, ge=16, le=4096, description="MCAP chunk size [KiB]")
+    compression: Literal["zstd", "lz4", "none"] = "zstd"
+
+    @model_validator(mode="after")
+    def _finer(self) -> McapObserverConfig:
+        if self.scalars_every is not None and self.scalars_every > self.every:
+            raise ValueError(
+                f"scalars_every ({self.scalars_every}) must not exceed every ({self.every})"
+            )
+        return self
+
+
+class RerunObserverConfig(_ObserverBase):
+    """rerun recording (observers.rerun_log.RerunLog): particles, contacts, loops, plots."""
+
+    type: Literal["rerun"]
+    filename: str = Field("run.rrd", pattern=r"\.rrd$", description="file in the output folder")
+    live: bool = Field(False, description="stream to a running viewer instead of the file")
+    url: str | None = Field(None, description="viewer gRPC address (rerun's default if unset)")
+
+
 class CustomObserverConfig(_ObserverBase):
     """A user observer named by import path ``package.module:ClassName``."""
 
@@ -204,7 +233,11 @@ class CustomObserverConfig(_ObserverBase):
 
 
 ObserverConfig = Annotated[
-    RheologyObserverConfig | LoopsObserverConfig | CustomObserverConfig,
+    RheologyObserverConfig
+    | LoopsObserverConfig
+    | McapObserverConfig
+    | RerunObserverConfig
+    | CustomObserverConfig,
     Field(discriminator="type"),
 ]
 

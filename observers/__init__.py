@@ -2,11 +2,33 @@
 
 :class:`Observer`, :class:`Snapshot` and :class:`RunSummary` belong to the engine
 (:mod:`framework`) and are re-exported here for users; the concrete observers live
-in the submodules.
+in the submodules. The loggers :class:`McapLog` and :class:`RerunLog` are imported
+on first use (their libraries, mcap and rerun, take half a second to import).
 """
+
+import importlib
+from typing import Any
 
 from framework.observer import Observer, RunSummary
 from framework.snapshot import Snapshot
 from observers.loops import LoopDecomposition, Loops, decompose
 
-__all__ = ["LoopDecomposition", "Loops", "Observer", "RunSummary", "Snapshot", "decompose"]
+_LOGGERS = {"McapLog": "observers.mcap_log", "RerunLog": "observers.rerun_log"}
+
+__all__ = [
+    "LoopDecomposition",
+    "Loops",
+    "McapLog",
+    "Observer",
+    "RerunLog",
+    "RunSummary",
+    "Snapshot",
+    "decompose",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a logger class on first access (``observers.McapLog``, ``observers.RerunLog``)."""
+    if name in _LOGGERS:
+        return getattr(importlib.import_module(_LOGGERS[name]), name)
+    raise AttributeError(f"module 'observers' has no attribute {name!r}")

@@ -1,0 +1,684 @@
+"""Run logs: the MCAP layout that :class:`observers.mcap_log.McapLog` writes, and its reader.
+
+A run log is one MCAP file (profile ``x-dense-suspension``) with these channels:
+
+==================  =============  =====================================================
+topic               encoding       content
+==================  =============  =====================================================
+``/run``            json           once, at the start: the resolved scene, versions,
+                                   units and conventions (:class:`RunHeader`)
+``/rheology``       json           per sample: every key of
+                                   :attr:`~framework.snapshot.Snapshot.scalars`, the
+                                   sample index, the box and the stress by part
+                                   (:func:`rheology_record`)
+``/rheology/fine``  json           the same record at a finer strain interval (optional)
+``/loops``          json           per sample with loops: ``n_3 .. n_L``, loop counts,
+                                   isolated, connected, ``z_mu``, cycle rank and the
+                                   stress per loop order (:func:`loop_record`)
+``/particles``      x-raw-ndarray  per sample: one :data:`PARTICLE_DTYPE` row per particle
+``/contacts``       x-raw-ndarray  per sample: one :data:`CONTACT_DTYPE` row per contact
+``/loops/cycles``   x-raw-ndarray  per sample with loops: one :func:`cycle_dtype` row per
+                                   loop (its order and its node cycle, padded with -1)
+==================  =============  =====================================================
+
+JSON channels carry a ``jsonschema`` generated from pydantic models; non-finite
+numbers are written as ``null`` (strict JSON) and read back as NaN. A raw message is
+a packed little-endian numpy structured array; its channel metadata holds ``dtype``
+(numpy's ``descr`` as JSON), ``shape`` (``"[-1]"``: the row count follows from the
+message length) and ``units`` (JSON, per field).
+
+Clocks: ``log_time = publish_time = round(strain * 1e9)`` ns, so one strain unit is
+one second on an MCAP player's clock (the rerun recordings' strain timeline uses the
+same convention); a negative strain is logged at 0. ``sequence`` is the sample
+index, counted from 0 (``/rheology/fine`` counts its own samples). Within a sample
+``/rheology`` is written last and the file is flushed after it, so a sample whose
+``/rheology`` message is on disk is complete.
+
+:func:`read_run` walks the file once, in file order, with mcap's stream reader: it
+needs no summary or footer, so it reads a file whose writer was killed up to the
+last complete record, drops samples whose messages are not all there, and says so
+(:attr:`RunLog.complete`, :attr:`RunLog.recovered`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from mcap.exceptions import InvalidMagic, McapError
+from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata
+from mcap.stream_reader import CRCValidationError, StreamReader
+from pydantic import BaseModel, ConfigDict, create_model
+
+from framework.config import SceneConfig
+from framework.snapshot import ContactView, Snapshot
+
+if TYPE_CHECKING:
+    from observers.loops import LoopDecomposition
+
+__all__ = [
+    "CONTACT_DTYPE",
+    "CONTACT_UNITS",
+    "PARTICLE_DTYPE",
+    "PARTICLE_UNITS",
+    "PROFILE",
+    "RAW_ENCODING",
+    "RunHeader",
+    "RunLog",
+    "Sample",
+    "cycle_dtype",
+    "cycle_rows",
+    "contact_rows",
+    "json_payload",
+    "loop_record",
+    "particle_rows",
+    "read_run",
+    "record_schema",
+    "rheology_record",
+    "run_file",
+    "sample_from_snapshot",
+    "strain_ns",
+]
+
+#: MCAP profile of loopdem run logs.
+PROFILE = "x-dense-suspension"
+#: Name and version of the layout described in this module (stored in ``/run``).
+FORMAT = "loopdem-run-log"
+FORMAT_VERSION = 1
+#: Message encoding of the packed little-endian structured arrays.
+RAW_ENCODING = "x-raw-ndarray"
+
+TOPIC_RUN = "/run"
+TOPIC_RHEOLOGY = "/rheology"
+TOPIC_FINE = "/rheology/fine"
+TOPIC_LOOPS = "/loops"
+TOPIC_PARTICLES = "/particles"
+TOPIC_CONTACTS = "/contacts"
+TOPIC_CYCLES = "/loops/cycles"
+
+#: One row per particle on ``/particles``.
+PARTICLE_DTYPE = np.dtype(
+    [
+        ("position", "<f8", (2,)),
+        ("angle", "<f8"),
+        ("radius", "<f8"),
+        ("velocity", "<f8", (2,)),
+        ("angular_velocity", "<f8"),
+    ]
+)
+PARTICLE_UNITS = {
+    "position": "a (wrapped into the box)",
+    "angle": "rad",
+    "radius": "a",
+    "velocity": "a gd0 (total, affine part included)",
+    "angular_velocity": "gd0 (total)",
+}
+#: One row per contact on ``/contacts`` (the fields of :class:`~framework.snapshot.ContactView`).
+CONTACT_DTYPE = np.dtype(
+    [
+        ("i", "<i4"),
+        ("j", "<i4"),
+        ("image", "<i1"),
+        ("separation", "<f8", (2,)),
+        ("overlap", "<f8"),
+        ("normal_force", "<f8"),
+        ("tangential_force", "<f8", (2,)),
+        ("force", "<f8", (2,)),
+        ("frictional", "?"),
+        ("sliding", "?"),
+    ]
+)
+CONTACT_UNITS = {
+    "i": "particle index (i < j)",
+    "j": "particle index",
+    "image": "Lees-Edwards image index of j",
+    "separation": "a (x_j - x_i at the minimal image)",
+    "overlap": "a",
+    "normal_force": "F0 (spring, repulsive)",
+    "tangential_force": "F0 (spring, on i from j)",
+    "force": "F0 (total contact force on i from j)",
+    "frictional": "bool (CLM: spring F_n >= F0)",
+    "sliding": "bool (at the Coulomb bound)",
+}
+
+
+def cycle_dtype(max_order: int) -> np.dtype:
+    """Row layout of ``/loops/cycles`` for loops of at most ``max_order`` nodes.
+
+    Parameters
+    ----------
+    max_order : int
+        Largest loop order [edges].
+
+    Returns
+    -------
+    numpy.dtype
+        ``order`` (int8) and ``nodes`` (``max_order`` int32, padded with -1).
+    """
+    return np.dtype([("order", "<i1"), ("nodes", "<i4", (int(max_order),))])
+
+
+def strain_ns(strain: float) -> int:
+    """MCAP ``log_time`` of a strain: ``round(strain * 1e9)`` ns, at least 0."""
+    return max(0, round(strain * 1e9))
+
+
+def run_file(directory: Path | None, filename: str | Path, run_index: int) -> Path:
+    """Where a logger writes the file of one call of ``Simulation.run``.
+
+    Parameters
+    ----------
+    directory : Path or None
+        The simulation's output folder (the current folder when None); ignored
+        for an absolute ``filename``.
+    filename : str or Path
+        The logger's file name, e.g. ``"run.mcap"``.
+    run_index : int
+        How many runs this logger has written before; the first run writes
+        ``filename`` itself, later ones ``<stem>.run<k><suffix>`` (k = 2, 3, ...).
+
+    Returns
+    -------
+    Path
+        The file to write.
+    """
+    path = Path(filename)
+    if not path.is_absolute():
+        path = (directory if directory is not None else Path.cwd()) / path
+    if run_index > 0:
+        path = path.with_name(f"{path.stem}.run{run_index + 1}{path.suffix}")
+    return path
+
+
+class RunHeader(BaseModel):
+    """The ``/run`` message: what a reader needs to interpret the rest of the file.
+
+    Attributes
+    ----------
+    format, format_version : str, int
+        Layout name and version (this module's).
+    scene : SceneConfig or None
+        The fully resolved scene (None for a simulation built in Python).
+    n_particles : int
+        Number of particles.
+    box_lx, box_ly : float
+        Box sides [a].
+    every : float
+        Strain interval of the samples.
+    scalars_every : float or None
+        Strain interval of ``/rheology/fine`` (None: not written).
+    versions : dict[str, str]
+        Versions of loopdem, Python and the numerical libraries.
+    units : dict[str, str]
+        The unit of each kind of quantity.
+    conventions : dict[str, Any]
+        Stress volume, friction bound, time-step rule, clocks of the file.
+    channels : dict[str, str]
+        What each topic holds.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    format: str = FORMAT
+    format_version: int = FORMAT_VERSION
+    scene: SceneConfig | None
+    n_particles: int
+    box_lx: float
+    box_ly: float
+    every: float
+    scalars_every: float | None
+    versions: dict[str, str]
+    units: dict[str, str]
+    conventions: dict[str, Any]
+    channels: dict[str, str]
+
+
+def record_schema(title: str, keys: list[str]) -> dict[str, Any]:
+    """JSON schema of a flat record of numbers (``null`` for non-finite ones).
+
+    Parameters
+    ----------
+    title : str
+        Schema title, e.g. ``"loopdem.Rheology"``.
+    keys : list of str
+        The record's keys.
+
+    Returns
+    -------
+    dict
+        A ``type: object`` JSON schema generated by pydantic.
+    """
+    fields: dict[str, Any] = {key: (float | None, ...) for key in keys}
+    model = create_model(title, **fields)
+    return model.model_json_schema()
+
+
+def _finite_or_none(value: Any) -> Any:
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def json_payload(record: Mapping[str, Any]) -> bytes:
+    """Encode a flat record as strict JSON (non-finite numbers become ``null``)."""
+    clean = {key: _finite_or_none(value) for key, value in record.items()}
+    return json.dumps(clean, allow_nan=False).encode()
+
+
+def rheology_record(snapshot: Snapshot, index: int) -> dict[str, float]:
+    """The ``/rheology`` record of a snapshot.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        The sample.
+    index : int
+        Sample index.
+
+    Returns
+    -------
+    dict[str, float]
+        ``sample``, every key of ``snapshot.scalars`` (units in
+        :mod:`framework.observables`), ``box_lx``, ``box_ly``, ``box_offset`` [a],
+        ``stress_volume`` [a^3] and ``sigma_<part>_xx/xy/yy`` [sigma0] of each
+        stress part.
+    """
+    record: dict[str, float] = {"sample": index}
+    record.update(snapshot.scalars)
+    record.update(
+        box_lx=snapshot.box.lx,
+        box_ly=snapshot.box.ly,
+        box_offset=snapshot.box.offset,
+        stress_volume=snapshot.stress_volume,
+    )
+    for part, tensor in snapshot.stress.items():
+        if part != "total":
+            record[f"sigma_{part}_xx"] = float(tensor[0, 0])
+            record[f"sigma_{part}_xy"] = float(tensor[0, 1])
+            record[f"sigma_{part}_yy"] = float(tensor[1, 1])
+    return record
+
+
+def loop_record(
+    decomposition: LoopDecomposition, stresses: Mapping[str, float] | None = None
+) -> dict[str, float]:
+    """The ``/loops`` record of a decomposition.
+
+    Parameters
+    ----------
+    decomposition : LoopDecomposition
+        The loops of the sample's frictional network.
+    stresses : mapping, optional
+        ``stress_<order>``, ``stress_connected``, ``stress_isolated`` [sigma0] as
+        recorded by :class:`observers.loops.Loops`; NaN when not given.
+
+    Returns
+    -------
+    dict[str, float]
+        ``n_<l>`` (the 1/k attribution [loops]) and ``count_<l>`` (number of loops)
+        for each order, ``isolated``, ``connected`` [edges], ``z_mu``, ``cycle_rank``
+        and the stresses.
+    """
+    record: dict[str, float] = {}
+    for order, number, count in zip(
+        decomposition.orders, decomposition.loop_number, decomposition.loop_count, strict=True
+    ):
+        record[f"n_{order}"] = float(number)
+        record[f"count_{order}"] = int(count)
+    record.update(
+        isolated=decomposition.n_isolated,
+        connected=decomposition.n_connected,
+        z_mu=decomposition.z_mu,
+        cycle_rank=decomposition.cycle_rank,
+    )
+    stress_keys = [f"stress_{order}" for order in decomposition.orders]
+    for key in stress_keys + ["stress_connected", "stress_isolated"]:
+        record[key] = float(stresses[key]) if stresses is not None else math.nan
+    return record
+
+
+def particle_rows(snapshot: Snapshot) -> np.ndarray:
+    """The ``/particles`` rows of a snapshot (:data:`PARTICLE_DTYPE`)."""
+    rows = np.empty(snapshot.n_particles, dtype=PARTICLE_DTYPE)
+    rows["position"] = snapshot.positions
+    rows["angle"] = snapshot.angles
+    rows["radius"] = snapshot.radii
+    rows["velocity"] = snapshot.velocities
+    rows["angular_velocity"] = snapshot.angular_velocities
+    return rows
+
+
+def contact_rows(contacts: ContactView) -> np.ndarray:
+    """The ``/contacts`` rows of a contact view (:data:`CONTACT_DTYPE`)."""
+    rows = np.empty(len(contacts), dtype=CONTACT_DTYPE)
+    for name in CONTACT_UNITS:  # the field names of CONTACT_DTYPE
+        rows[name] = getattr(contacts, name)
+    return rows
+
+
+def cycle_rows(decomposition: LoopDecomposition) -> np.ndarray:
+    """The ``/loops/cycles`` rows of a decomposition (:func:`cycle_dtype`)."""
+    rows = np.empty(decomposition.n_loops, dtype=cycle_dtype(decomposition.max_order))
+    rows["order"] = decomposition.loop_order
+    rows["nodes"] = -1
+    lengths = decomposition.loop_order
+    row_of_slot = np.repeat(np.arange(decomposition.n_loops), lengths)
+    slot = np.arange(len(decomposition.loop_nodes)) - np.repeat(
+        decomposition.loop_offsets[:-1], lengths
+    )
+    rows["nodes"][row_of_slot, slot] = decomposition.loop_nodes
+    return rows
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sample of a run as it is logged (written, drawn and read back alike).
+
+    Attributes
+    ----------
+    index : int
+        Sample index (from 0).
+    rheology : dict[str, float]
+        The ``/rheology`` record (:func:`rheology_record`).
+    particles : ndarray of PARTICLE_DTYPE
+        One row per particle.
+    contacts : ndarray of CONTACT_DTYPE
+        One row per contact.
+    loops : dict[str, float] or None
+        The ``/loops`` record (:func:`loop_record`), None when the sample has no
+        loop decomposition.
+    cycles : ndarray of cycle_dtype or None
+        One row per loop, None with ``loops``.
+    """
+
+    index: int
+    rheology: dict[str, float]
+    particles: np.ndarray
+    contacts: np.ndarray
+    loops: dict[str, float] | None = None
+    cycles: np.ndarray | None = None
+
+    @property
+    def strain(self) -> float:
+        """Accumulated strain."""
+        return float(self.rheology["strain"])
+
+    @property
+    def box(self) -> tuple[float, float, float]:
+        """``(lx, ly, offset)`` of the Lees–Edwards box [a]."""
+        return (
+            float(self.rheology["box_lx"]),
+            float(self.rheology["box_ly"]),
+            float(self.rheology["box_offset"]),
+        )
+
+
+def sample_from_snapshot(
+    snapshot: Snapshot, index: int, loop_stresses: Mapping[str, float] | None = None
+) -> Sample:
+    """Turn a snapshot (and the loops published in it) into a :class:`Sample`.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        The sample; its ``results["loops"]``, when present, gives the loops.
+    index : int
+        Sample index.
+    loop_stresses : mapping, optional
+        Stress per loop order (see :func:`loop_record`).
+
+    Returns
+    -------
+    Sample
+    """
+    decomposition = snapshot.results.get("loops")
+    return Sample(
+        index=index,
+        rheology=rheology_record(snapshot, index),
+        particles=particle_rows(snapshot),
+        contacts=contact_rows(snapshot.contacts),
+        loops=loop_record(decomposition, loop_stresses) if decomposition is not None else None,
+        cycles=cycle_rows(decomposition) if decomposition is not None else None,
+    )
+
+
+# --- reading --------------------------------------------------------------------------
+def _dtype_from_metadata(metadata: Mapping[str, str]) -> np.dtype:
+    fields = json.loads(metadata["dtype"])
+    return np.dtype([tuple(f[:2]) + ((tuple(f[2]),) if len(f) > 2 else ()) for f in fields])
+
+
+def _columns(records: list[dict[str, Any]], integer_keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    keys: list[str] = []
+    for record in records:
+        keys.extend(k for k in record if k not in keys)
+    columns = {}
+    for key in keys:
+        values = [record.get(key) for record in records]
+        if key in integer_keys:
+            columns[key] = np.array(values, dtype=np.int64)
+        else:
+            columns[key] = np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+    return columns
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """A run log read back by :func:`read_run`.
+
+    Per-sample arrays are aligned: entry ``k`` of every column and list belongs to
+    sample ``k`` (the ``k``-th complete sample in the file).
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    header : RunHeader or None
+        The ``/run`` message (None if the file was cut before it).
+    rheology : dict[str, ndarray]
+        ``/rheology`` as one array per key (``sample`` and ``step`` int64, the rest
+        float64, NaN for ``null``).
+    fine : dict[str, ndarray]
+        ``/rheology/fine`` the same way (empty when not written).
+    loops : dict[str, ndarray]
+        ``/loops`` per sample, NaN for samples without loops.
+    particles, contacts : list of ndarray
+        ``/particles`` and ``/contacts`` rows of each sample.
+    cycles : list of ndarray or None
+        ``/loops/cycles`` rows of each sample (None without loops).
+    metadata : dict[str, dict[str, str]]
+        MCAP metadata records by name (``conventions``, ``versions``, and
+        ``run_end`` once the run has ended).
+    attachments : dict[str, bytes]
+        Attachments by name (``scene.resolved.yaml``).
+    complete : bool
+        The writer finished the file (footer present).
+    recovered : bool
+        The file was not finished (killed writer, truncated copy): everything up to
+        the last complete record was read, and only complete samples were kept.
+    problem : str or None
+        What stopped the reading of a recovered file.
+    dropped_samples : int
+        Samples with a ``/rheology`` record but missing arrays (not kept).
+    """
+
+    path: Path
+    header: RunHeader | None
+    rheology: dict[str, np.ndarray]
+    fine: dict[str, np.ndarray]
+    loops: dict[str, np.ndarray]
+    particles: list[np.ndarray]
+    contacts: list[np.ndarray]
+    cycles: list[np.ndarray | None]
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    attachments: dict[str, bytes] = field(default_factory=dict)
+    complete: bool = True
+    recovered: bool = False
+    problem: str | None = None
+    dropped_samples: int = 0
+
+    @property
+    def n_samples(self) -> int:
+        """Number of complete samples."""
+        return len(self.particles)
+
+    @property
+    def strain(self) -> np.ndarray:
+        """Strain of each sample."""
+        return self.rheology.get("strain", np.zeros(0))
+
+    @property
+    def status(self) -> str | None:
+        """How the run ended (``"completed"``, ``"failed"``, ...); None if unknown."""
+        return self.metadata.get("run_end", {}).get("status")
+
+    def sample(self, k: int) -> Sample:
+        """Sample ``k`` as a :class:`Sample` (what the loggers wrote).
+
+        Parameters
+        ----------
+        k : int
+            Sample position, ``0 <= k < n_samples``.
+
+        Returns
+        -------
+        Sample
+        """
+        rheology = {key: values[k].item() for key, values in self.rheology.items()}
+        cycles = self.cycles[k]
+        loops = None
+        if cycles is not None:
+            loops = {key: values[k].item() for key, values in self.loops.items()}
+        return Sample(
+            index=int(rheology["sample"]),
+            rheology=rheology,
+            particles=self.particles[k],
+            contacts=self.contacts[k],
+            loops=loops,
+            cycles=cycles,
+        )
+
+    def samples(self) -> Iterator[Sample]:
+        """Iterate over the samples in order."""
+        for k in range(self.n_samples):
+            yield self.sample(k)
+
+
+def read_run(path: str | Path) -> RunLog:
+    """Read a loopdem MCAP run log, also one whose writer was killed.
+
+    The file is read once in file order with mcap's :class:`~mcap.stream_reader.StreamReader`
+    (no summary or index needed; chunk CRCs checked). Reading an unfinished or
+    truncated file stops at the first incomplete record (mcap raises ``EndOfFile``,
+    or ``struct.error`` inside a fixed-size field, or a CRC error for a damaged
+    chunk); what came before is kept, samples missing one of their messages are
+    dropped, and :attr:`RunLog.recovered` is set.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.mcap`` file.
+
+    Returns
+    -------
+    RunLog
+        Arrays per channel and the file's state.
+
+    Raises
+    ------
+    ValueError
+        If the file does not start with the MCAP magic (an empty or shorter file
+        reads as a recovered file without samples).
+
+    Examples
+    --------
+    >>> run = read_run("runs/quickstart/run.mcap")  # doctest: +SKIP
+    >>> run.rheology["eta_r"], run.particles[-1]["position"], run.complete  # doctest: +SKIP
+    """
+    path = Path(path)
+    channels: dict[int, Channel] = {}
+    dtypes: dict[int, np.dtype] = {}
+    by_topic: dict[str, dict[int, Any]] = {
+        topic: {}
+        for topic in (
+            TOPIC_RUN,
+            TOPIC_RHEOLOGY,
+            TOPIC_FINE,
+            TOPIC_LOOPS,
+            TOPIC_PARTICLES,
+            TOPIC_CONTACTS,
+            TOPIC_CYCLES,
+        )
+    }
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: dict[str, bytes] = {}
+    complete = False
+    started = False
+    problem = None
+    with open(path, "rb") as stream:
+        try:
+            for record in StreamReader(stream, validate_crcs=True).records:
+                if isinstance(record, Header):
+                    started = True
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    if record.message_encoding == RAW_ENCODING:
+                        dtypes[record.id] = _dtype_from_metadata(record.metadata)
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    if channel.topic not in by_topic:
+                        continue
+                    if record.channel_id in dtypes:
+                        value: Any = np.frombuffer(record.data, dtype=dtypes[record.channel_id])
+                    else:
+                        value = json.loads(record.data)
+                    by_topic[channel.topic][record.sequence] = value
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    attachments[record.name] = bytes(record.data)
+                elif isinstance(record, Footer):
+                    complete = True
+        except (McapError, struct.error, CRCValidationError) as error:
+            if isinstance(error, InvalidMagic) and not started:
+                raise ValueError(f"{path}: not an MCAP file ({error})") from None
+            problem = f"{type(error).__name__}: {error}"
+            complete = False
+    run_messages = by_topic[TOPIC_RUN]
+    header = RunHeader.model_validate(run_messages[0]) if 0 in run_messages else None
+    rheology, particles, contacts = (
+        by_topic[TOPIC_RHEOLOGY],
+        by_topic[TOPIC_PARTICLES],
+        by_topic[TOPIC_CONTACTS],
+    )
+    loops, cycles = by_topic[TOPIC_LOOPS], by_topic[TOPIC_CYCLES]
+    intact = [
+        s
+        for s in sorted(rheology)
+        if s in particles and s in contacts and ((s in loops) == (s in cycles))
+    ]
+    fine = by_topic[TOPIC_FINE]
+    return RunLog(
+        path=path,
+        header=header,
+        rheology=_columns([rheology[s] for s in intact], ("sample", "step")),
+        fine=_columns([fine[s] for s in sorted(fine)], ("sample", "step")),
+        loops=_columns([loops.get(s, {}) for s in intact], ()),
+        particles=[particles[s] for s in intact],
+        contacts=[contacts[s] for s in intact],
+        cycles=[cycles.get(s) for s in intact],
+        metadata=metadata,
+        attachments=attachments,
+        complete=complete,
+        recovered=not complete,
+        problem=problem,
+        dropped_samples=len(rheology) - len(intact),
+    )
