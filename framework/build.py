@@ -28,7 +28,7 @@ from framework.config import (
     StokesDragConfig,
 )
 from framework.control import Control, RateControl, StressControl
-from framework.errors import ConfigError
+from framework.errors import ConfigError, InstabilityError
 from framework.forces import ForceModel
 from framework.integrators import Euler, Integrator, PredictorCorrector, StepRule
 from framework.observer import Observer
@@ -56,9 +56,12 @@ def initial_state(scene: SceneConfig) -> State:
             small_area_share=p.small_area_share,
         )
     n = len(packing.radii)
-    return State(
-        packing.positions, np.zeros(n), packing.radii, LeesEdwardsBox(packing.lx, packing.ly)
-    )
+    try:
+        box = LeesEdwardsBox(packing.lx, packing.ly)
+        return State(packing.positions, np.zeros(n), packing.radii, box)
+    except ValueError as error:
+        source = f"particles.file {str(p.file)!r}" if p.file is not None else "particles"
+        raise ConfigError(f"{source}: {error}") from None
 
 
 def build_model(config: ModelConfig) -> ForceModel:
@@ -170,18 +173,24 @@ def build_simulation(scene: SceneConfig, output_dir: str | Path | None = None) -
     models = [build_model(m) for m in scene.models]
     integrator, rule = build_integrator(scene)
     state = initial_state(scene)
-    sim = Simulation(
-        state,
-        models,
-        build_control(scene),
-        integrator=integrator,
-        step_rule=rule,
-        observers=observers,
-        stress_volume_thickness=scene.stress.volume_thickness,
-        einstein=scene.stress.einstein,
-        overlap_limit=scene.run.overlap_limit,
-        solver_backend=scene.run.solver,
-    )
+    try:
+        sim = Simulation(
+            state,
+            models,
+            build_control(scene),
+            integrator=integrator,
+            step_rule=rule,
+            observers=observers,
+            stress_volume_thickness=scene.stress.volume_thickness,
+            einstein=scene.stress.einstein,
+            overlap_limit=scene.run.overlap_limit,
+            solver_backend=scene.run.solver,
+        )
+    except (InstabilityError, ValueError) as error:
+        raise ConfigError(
+            f"particles: the initial configuration cannot start a run: {error}. Relax the "
+            "configuration (or raise run.overlap_limit) before running it"
+        ) from None
     sim.output_dir = Path(output_dir) if output_dir is not None else None
     sim.scene = scene
     return sim

@@ -151,6 +151,14 @@ class IntegratorConfig(_Strict):
     dt_max: float | None = Field(None, gt=0.0)
     fixed_dt: float | None = Field(None, gt=0.0, description="constant step instead of disp_max")
 
+    @model_validator(mode="after")
+    def _clamps(self) -> IntegratorConfig:
+        if self.dt_min is not None and self.dt_max is not None and self.dt_min > self.dt_max:
+            raise ValueError(f"dt_min ({self.dt_min}) must not exceed dt_max ({self.dt_max})")
+        if self.fixed_dt is not None and (self.dt_min is not None or self.dt_max is not None):
+            raise ValueError("fixed_dt excludes dt_min and dt_max (a fixed step has no clamps)")
+        return self
+
 
 class StressConfig(_Strict):
     """Stress conventions (PHYSICS.md §2–3)."""

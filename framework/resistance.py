@@ -423,4 +423,3 @@ class ResistanceSolver:
         if not np.all(np.isfinite(solution)):
             raise SolverError("the resistance solve produced non-finite velocities")
         return solution.reshape(rhs.shape)
-

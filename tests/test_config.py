@@ -13,8 +13,10 @@ from framework.build import build_simulation
 from framework.cli import main
 from framework.config import dump_scene, load_scene, parse_scene
 from framework.errors import ConfigError
+from framework.initial import random_packing, save_packing
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+DATA = Path(__file__).resolve().parent / "data" / "lfdem_phi076"
 
 BASE = {
     "name": "t",
@@ -72,6 +74,23 @@ BAD_SCENES = [
     (edited("particles", {"file": "x.npz", "n": 10}), ["particles", "file"]),
     (edited("models.1.friction", {"type": "critical_load", "mu": -1}), ["mu", "greater than"]),
     (edited("name", "a/b"), ["name", "pattern"]),
+    (edited("integrator", {"dt_min": 1.0, "dt_max": 0.1}), ["integrator"]),
+    (edited("observers.0.every", 0.0), ["observers.0", "every", "greater than 0"]),
+    (edited("models.1", {"type": "lubrication", "cutoff_gap": 1.5}), ["cutoff_gap", "less than 1"]),
+    (edited("models.1", {"type": "lubrication", "regularization": 0.0}), ["regularization"]),
+    (edited("schema_version", 2), ["schema_version", "1"]),
+    (edited("seed", -1), ["seed", "greater than or equal to 0"]),
+    (edited("models", []), ["models", "at least 1"]),
+    (
+        edited("models", [{"type": "stokes_drag"}, {"type": "lubrication"}]),
+        ["lubrication", "linear_spring_contact"],
+    ),  # fmt: skip
+    (edited("models.1.type", "hertz_contact"), ["models.1", "hertz_contact"]),
+    (edited("models.1.friction", {"type": "sticky", "mu": 1}), ["friction", "sticky"]),
+    (edited("run.overlap_limit", 2.0), ["overlap_limit", "less than or equal to 1"]),
+    (edited("control", {"type": "stress", "stress": -3.0}), ["control.stress"]),
+    (edited("models.0.coefficient", 0.0), ["coefficient", "greater than 0"]),
+    (edited("particles.aspect_ratio", 0.0), ["aspect_ratio", "greater than 0"]),
 ]
 
 
@@ -91,6 +110,41 @@ def test_malformed_yaml_and_missing_file(tmp_path):
         load_scene(bad)
     with pytest.raises(ConfigError, match="does not exist"):
         load_scene(tmp_path / "nope.yaml")
+
+
+def test_scene_must_be_a_mapping():
+    with pytest.raises(ConfigError, match="mapping"):
+        parse_scene([1, 2, 3], "list.yaml")
+
+
+def bad_file_scene(tmp_path, packing):
+    path = tmp_path / "start.npz"
+    save_packing(path, packing)
+    return parse_scene(edited("particles", {"file": str(path)}))
+
+
+def test_configuration_file_with_nan_positions(tmp_path):
+    packing = random_packing(40, 0.7, seed=3)
+    packing.positions[5, 0] = np.nan
+    with pytest.raises(ConfigError, match="start.npz"):
+        build_simulation(bad_file_scene(tmp_path, packing))
+
+
+def test_configuration_file_with_overlaps_beyond_the_limit(tmp_path):
+    packing = random_packing(40, 0.7, seed=3)
+    packing.positions[1] = packing.positions[0] + [0.5, 0.0]  # overlap 1.5 a: d/a_bar >= 0.6
+    packing.positions[1] %= [packing.lx, packing.ly]
+    with pytest.raises(ConfigError, match="overlap_limit"):
+        build_simulation(bad_file_scene(tmp_path, packing))
+
+
+def test_lfdem_file_whose_radii_do_not_match_its_header(tmp_path):
+    lines = (DATA / "D2N500VF0.76Bidi1.4_0.5Square_1_.dat").read_text().splitlines()
+    lines[2] = lines[2].replace(" 1 ", " 1.4 ")  # a large radius among the small ones
+    path = tmp_path / "bad.dat"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError, match="radi"):
+        build_simulation(parse_scene(edited("particles", {"file": str(path)})))
 
 
 def test_missing_configuration_file_is_named(tmp_path):
