@@ -124,6 +124,7 @@ BUILTIN_OBSERVERS = {
     "loops": "observers.loops:Loops",
     "mcap": "observers.mcap_log:McapLog",
     "rerun": "observers.rerun_log:RerunLog",
+    "checkpoint": "observers.checkpoint:Checkpoint",
 }
 
 

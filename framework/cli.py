@@ -1,10 +1,12 @@
 """The ``loopdem`` command line.
 
-``loopdem run SCENE.yaml [--strain X] [--out DIR] [--overwrite] [--set key=value ...] [--live]``
+``loopdem run SCENE.yaml [--strain X] [--out DIR] [--overwrite] [--set k=v] [--walltime T]``
 runs a scene; ``loopdem validate SCENE.yaml`` checks it; ``loopdem schema``
 prints the JSON schema of scene files; ``loopdem info RUN.mcap`` summarises a run
 log; ``loopdem replay RUN.mcap [-o RUN.rrd]`` rebuilds a rerun recording from it.
-Exit codes: 0 success, 2 bad input, 3 numerical failure, 130 interrupted.
+``loopdem run --resume DIR`` continues an interrupted run (``framework.runner``).
+Exit codes: 0 success, 2 bad input, 3 numerical failure, 75 wall-clock limit,
+130 SIGINT, 143 SIGTERM.
 """
 
 from __future__ import annotations
@@ -12,11 +14,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from framework.config import SceneConfig, dump_scene, load_scene
@@ -24,7 +24,7 @@ from framework.errors import ConfigError, LoopdemError
 
 EXIT_BAD_INPUT = 2
 EXIT_NUMERICAL = 3
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 130  # a KeyboardInterrupt outside a run
 
 
 def _overrides(pairs: list[str], strain: float | None) -> dict[str, Any]:
@@ -39,61 +39,25 @@ def _overrides(pairs: list[str], strain: float | None) -> dict[str, Any]:
     return out
 
 
-def _prepare_output(directory: Path, overwrite: bool) -> None:
-    if directory.exists() and any(directory.iterdir()) and not overwrite:
-        raise ConfigError(
-            f"output folder {str(directory)!r} exists and is not empty; choose another --out "
-            "or pass --overwrite"
-        )
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError(f"cannot create output folder {str(directory)!r}: {error}") from None
-
-
-def _summary_lines(sim: Any, wall: float, steps: int) -> list[str]:
-    scalars = sim.snapshot().scalars
-    lines = [
-        f"steps {steps}  wall {wall:.1f} s  ({steps / max(wall, 1e-9):.0f} steps/s)",
-        f"strain {sim.state.strain:.4f}  time {sim.state.time:.4f}  final shear rate "
-        f"{scalars['shear_rate']:.5g}",
-    ]
-    rheology = [o for o in sim.observers if getattr(o, "name", "") == "rheology"]
-    if rheology and rheology[0].records:
-        columns = rheology[0].columns()
-        for key in ("eta_r", "Z", "Z_mu", "max_overlap"):
-            if key in columns:
-                values = columns[key]
-                lines.append(
-                    f"{key:<12} mean {np.mean(values):.5g}  min {np.min(values):.5g}  "
-                    f"max {np.max(values):.5g}  ({len(values)} samples)"
-                )
-    else:
-        lines.append(
-            f"eta_r {scalars['eta_r']:.5g}  Z {scalars['Z']:.4g}  Z_mu {scalars['Z_mu']:.4g}"
-        )
-    return lines
-
-
 def command_run(args: argparse.Namespace) -> int:
-    """Run a scene."""
-    from framework.build import build_simulation
+    """Run a scene, or continue one (``--resume DIR``)."""
+    from framework.runner import parse_walltime, resume_run, run_scene
 
+    walltime = parse_walltime(args.walltime) if args.walltime else None
+    if args.resume:
+        if args.scene or args.set or args.strain is not None or args.live:
+            raise ConfigError(
+                "--resume DIR continues the run in DIR with its own scene; give no scene "
+                "file, --set, --strain or --live with it"
+            )
+        return resume_run(Path(args.resume), not args.no_progress, walltime)
+    if not args.scene:
+        raise ConfigError("loopdem run needs a scene file (or --resume DIR)")
     scene = load_scene(args.scene, _overrides(args.set or [], args.strain))
     if args.live:
         scene = _streaming(scene)
     out = Path(args.out) if args.out else Path("runs") / scene.name
-    _prepare_output(out, args.overwrite)
-    (out / "scene.resolved.yaml").write_text(dump_scene(scene))
-    sim = build_simulation(scene, out)
-    started = time.perf_counter()
-    print(f"loopdem: running {scene.name!r} ({sim.state.n_particles} particles) -> {out}")
-    summary = sim.run(strain=scene.run.strain, time=scene.run.time, progress=not args.no_progress)
-    for line in _summary_lines(sim, time.perf_counter() - started, summary.steps):
-        print(line)
-    written = sorted(p.name for p in out.iterdir())
-    print("wrote: " + ", ".join(written))
-    return 0
+    return run_scene(scene, out, args.overwrite, not args.no_progress, walltime)
 
 
 def _streaming(scene: SceneConfig) -> SceneConfig:
@@ -177,8 +141,12 @@ def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``loopdem``."""
     parser = argparse.ArgumentParser(prog="loopdem", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a scene")
-    run.add_argument("scene", help="scene YAML file")
+    run = sub.add_parser("run", help="run a scene, or resume one")
+    run.add_argument("scene", nargs="?", help="scene YAML file")
+    run.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    run.add_argument(
+        "--walltime", metavar="HH:MM:SS", help="stop, checkpoint and exit 75 after this long"
+    )
     run.add_argument("--strain", type=float, help="override run.strain")
     run.add_argument("--out", help="output folder (default runs/<scene name>)")
     run.add_argument("--overwrite", action="store_true", help="reuse a non-empty output folder")

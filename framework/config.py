@@ -232,6 +232,17 @@ class RerunObserverConfig(_ObserverBase):
     url: str | None = Field(None, description="viewer gRPC address (rerun's default if unset)")
 
 
+class CheckpointObserverConfig(_ObserverBase):
+    """Periodic atomic checkpoints in the output folder (observers.checkpoint.Checkpoint).
+
+    ``loopdem run --resume DIR`` continues from the latest. Without one in the
+    scene, ``loopdem run`` still writes a checkpoint when the run ends or stops.
+    """
+
+    type: Literal["checkpoint"]
+    every: float = Field(1.0, gt=0.0, description="strain between checkpoints")
+
+
 class CustomObserverConfig(_ObserverBase):
     """A user observer named by import path ``package.module:ClassName``."""
 
@@ -245,6 +256,7 @@ ObserverConfig = Annotated[
     | LoopsObserverConfig
     | McapObserverConfig
     | RerunObserverConfig
+    | CheckpointObserverConfig
     | CustomObserverConfig,
     Field(discriminator="type"),
 ]

@@ -221,6 +221,9 @@ class RunHeader(BaseModel):
         Stress volume, friction bound, time-step rule, clocks of the file.
     channels : dict[str, str]
         What each topic holds.
+    start_step, start_strain : int, float
+        Step count and strain when this file was opened: 0 for a new run, the
+        checkpoint's for a resumed run's segment (:func:`read_run` joins segments).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -237,6 +240,8 @@ class RunHeader(BaseModel):
     units: dict[str, str]
     conventions: dict[str, Any]
     channels: dict[str, str]
+    start_step: int = 0
+    start_strain: float = 0.0
 
 
 def record_schema(title: str, keys: list[str]) -> dict[str, Any]:
@@ -508,6 +513,9 @@ class RunLog:
         What stopped the reading of a recovered file.
     dropped_samples : int
         Samples with a ``/rheology`` record but missing arrays (not kept).
+    superseded_samples : int
+        Samples of an earlier segment logged after the checkpoint a later segment
+        resumed from (redone by the resumed run, so not kept).
     """
 
     path: Path
@@ -524,6 +532,7 @@ class RunLog:
     recovered: bool = False
     problem: str | None = None
     dropped_samples: int = 0
+    superseded_samples: int = 0
 
     @property
     def n_samples(self) -> int:
@@ -572,8 +581,96 @@ class RunLog:
             yield self.sample(k)
 
 
+def run_segments(directory: str | Path, filename: str = "run.mcap") -> list[Path]:
+    """The segment files of a run folder in order: ``run.mcap``, ``run.run2.mcap``, ...
+
+    A run continued with ``loopdem run --resume`` writes its log into the next
+    segment (:func:`run_file`).
+    """
+    directory = Path(directory)
+    segments = []
+    k = 0
+    while (path := run_file(directory, filename, k)).is_file():
+        segments.append(path)
+        k += 1
+    return segments
+
+
+def _join_columns(parts: list[dict[str, np.ndarray]], keep: list[np.ndarray]) -> dict:
+    keys: list[str] = []
+    for part in parts:
+        keys.extend(k for k in part if k not in keys)
+    out = {}
+    for key in keys:
+        pieces = []
+        for part, mask in zip(parts, keep, strict=True):
+            column = part.get(key)
+            pieces.append(column[mask] if column is not None else np.full(mask.sum(), np.nan))
+        out[key] = np.concatenate(pieces) if pieces else np.zeros(0)
+    return out
+
+
+def _join_segments(directory: Path, logs: list[RunLog]) -> RunLog:
+    """One log from a run's segments, dropping samples a resumed segment repeats."""
+    keep_rows = [np.ones(log.n_samples, dtype=bool) for log in logs]
+    keep_fine = [np.ones(len(log.fine.get("step", ())), dtype=bool) for log in logs]
+    for later, log in enumerate(logs[1:], start=1):
+        start = log.header.start_step if log.header is not None else None
+        if start is None:
+            continue
+        for k in range(later):  # samples after the checkpoint were redone by this segment
+            if logs[k].n_samples:
+                keep_rows[k] &= logs[k].rheology["step"] <= start
+            if len(keep_fine[k]):
+                keep_fine[k] &= logs[k].fine["step"] <= start
+
+    def rows(attribute: str) -> list:
+        return [
+            item
+            for log, keep in zip(logs, keep_rows, strict=True)
+            for item, kept in zip(getattr(log, attribute), keep, strict=True)
+            if kept
+        ]
+
+    return RunLog(
+        path=directory,
+        header=logs[0].header,
+        rheology=_join_columns([log.rheology for log in logs], keep_rows),
+        fine=_join_columns([log.fine for log in logs], keep_fine),
+        loops=_join_columns([log.loops for log in logs], keep_rows),
+        particles=rows("particles"),
+        contacts=rows("contacts"),
+        cycles=rows("cycles"),
+        metadata=logs[-1].metadata,
+        attachments=logs[0].attachments,
+        complete=all(log.complete for log in logs),
+        recovered=any(log.recovered for log in logs),
+        problem=next((log.problem for log in reversed(logs) if log.problem), None),
+        dropped_samples=sum(log.dropped_samples for log in logs),
+        superseded_samples=sum(int((~keep).sum()) for keep in keep_rows),
+    )
+
+
 def read_run(path: str | Path) -> RunLog:
-    """Read a loopdem MCAP run log, also one whose writer was killed.
+    """Read a loopdem MCAP run log (a file, or a run folder with all its segments).
+
+    Given a run folder, the segments ``run.mcap``, ``run.run2.mcap``, ... are read
+    and joined: a segment written by a resumed run starts at the checkpoint's
+    step, so the samples an earlier segment logged after that step (lost work
+    of a killed run) are dropped and counted in ``superseded_samples``.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        return read_run_file(path)
+    segments = run_segments(path)
+    if not segments:
+        raise ValueError(f"{path}: no run.mcap in this folder")
+    logs = [read_run_file(segment) for segment in segments]
+    return logs[0] if len(logs) == 1 else _join_segments(path, logs)
+
+
+def read_run_file(path: str | Path) -> RunLog:
+    """Read one loopdem MCAP file, also one whose writer was killed.
 
     The file is read once in file order with mcap's :class:`~mcap.stream_reader.StreamReader`
     (no summary or index needed; chunk CRCs checked). Reading an unfinished or

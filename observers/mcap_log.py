@@ -306,6 +306,8 @@ class McapLog(Observer):
             units=UNITS,
             conventions=conventions(sim, self),
             channels=CHANNELS,
+            start_step=state.step,
+            start_strain=state.strain,
         )
         schema_id = self._writer.register_schema(
             name="loopdem.Run",
@@ -362,6 +364,16 @@ class McapLog(Observer):
         else:
             assert self._writer is not None
             self._writer.flush()
+
+    def state_dict(self) -> dict[str, Any]:
+        """Counters kept in checkpoints: a resumed run writes the next segment file."""
+        return {"runs": self._runs, "samples": self._samples, "fine_samples": self._fine_samples}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue the counters of a checkpointed run."""
+        self._runs = int(state["runs"])
+        self._samples = int(state["samples"])
+        self._fine_samples = int(state["fine_samples"])
 
     def on_end(self, summary: RunSummary) -> None:
         """Record how the run ended and finish the file (summary, footer), then close it."""

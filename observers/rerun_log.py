@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import rerun as rr
@@ -614,6 +614,14 @@ class RerunLog(Observer):
         assert self._recording is not None
         self._recording.log_sample(sample_from_snapshot(snapshot, self._samples))
         self._samples += 1
+
+    def state_dict(self) -> dict[str, Any]:
+        """The number of recordings written (a resumed run writes the next file)."""
+        return {"runs": self._runs}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue the recording count of a checkpointed run."""
+        self._runs = int(state["runs"])
 
     def on_end(self, summary: RunSummary) -> None:
         """Flush and close the recording (also after an error).

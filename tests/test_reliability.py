@@ -1,0 +1,168 @@
+"""Reliability of runs from the command line: resume, kill, SIGTERM, no half-written runs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from framework.checkpoint import read_checkpoint
+from framework.cli import main
+from framework.io import read_run
+
+SCENE = {
+    "name": "reliable",
+    "seed": 5,
+    "particles": {"n": 40, "area_fraction": 0.75},
+    "control": {"type": "stress", "stress": 5.0},
+    "models": [
+        {"type": "stokes_drag"},
+        {"type": "lubrication"},
+        {
+            "type": "linear_spring_contact",
+            "kn": 1000.0,
+            "friction": {"type": "critical_load", "mu": 1.0},
+            "dashpot": {"relaxation_time": 1e-3},
+        },
+    ],
+    "run": {"strain": 0.06},
+    "observers": [
+        {"type": "rheology", "every": 0.005},
+        {"type": "mcap", "every": 0.005},
+        {"type": "checkpoint", "every": 0.01},
+    ],
+}
+
+
+def write_scene(tmp_path, **changes):
+    scene = {**SCENE, **changes}
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(scene))
+    return path
+
+
+def final_state(folder):
+    checkpoint = read_checkpoint(folder)
+    return checkpoint, np.genfromtxt(folder / "rheology.csv", delimiter=",", names=True)
+
+
+def test_walltime_stop_then_resume_is_bit_identical(tmp_path):
+    scene = write_scene(tmp_path, run={"strain": 0.3})
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    assert main(["run", str(scene), "--out", str(whole), "--no-progress"]) == 0
+    assert (
+        main(["run", str(scene), "--out", str(split), "--no-progress", "--walltime", "0.3"]) == 75
+    )
+    stopped = read_checkpoint(split)
+    assert stopped.header["status"] == "interrupted" and stopped.strain < 0.3
+    assert main(["run", "--resume", str(split), "--no-progress"]) == 0
+    (a, rheology_a), (b, rheology_b) = final_state(whole), final_state(split)
+    assert a.step == b.step
+    for key in ("positions", "angles", "contact_keys", "contact_stretch", "clocks"):
+        np.testing.assert_array_equal(a.arrays[key], b.arrays[key], err_msg=key)
+    for key in rheology_a.dtype.names:
+        np.testing.assert_array_equal(rheology_a[key], rheology_b[key], err_msg=key)
+    # the log continues in a second segment; joined, it equals the uninterrupted log
+    log_a, log_b = read_run(whole), read_run(split)
+    assert (split / "run.run2.mcap").is_file()
+    np.testing.assert_array_equal(log_a.rheology["eta_r"], log_b.rheology["eta_r"])
+    np.testing.assert_array_equal(log_a.rheology["step"], log_b.rheology["step"])
+    assert main(["run", "--resume", str(split), "--no-progress"]) == 0  # nothing left to do
+
+
+def loopdem(*args):
+    return [sys.executable, "-m", "framework.cli", *args]
+
+
+def wait_for(path, timeout):
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{path} did not appear within {timeout} s")
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.4, 1.0])
+def test_sigkill_then_resume_finishes_the_run(tmp_path, delay):
+    # kill the writer at a random-ish moment after its first checkpoint; the log up to the
+    # last flush is intact, the resume finishes the run, and the joined log has no
+    # duplicated sample
+    scene = write_scene(tmp_path, run={"strain": 0.2})
+    out = tmp_path / "run"
+    process = subprocess.Popen(loopdem("run", str(scene), "--out", str(out), "--no-progress"),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        wait_for(out / "checkpoint.npz", timeout=120)
+        time.sleep(delay)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+    finally:
+        process.kill()
+    recovered = read_run(out / "run.mcap")
+    assert recovered.n_samples >= 1 and np.all(np.diff(recovered.rheology["strain"]) > 0)
+    checkpoint = read_checkpoint(out)
+    finished = subprocess.run(loopdem("run", "--resume", str(out), "--no-progress"),
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert finished.returncode == 0, finished.stderr
+    joined = read_run(out)
+    strain = joined.rheology["strain"]
+    np.testing.assert_allclose(strain, 0.005 * np.arange(1, 41), rtol=0, atol=1e-12)
+    assert joined.superseded_samples == max(
+        0, recovered.n_samples - round(checkpoint.strain / 0.005)
+    )
+
+
+def test_sigterm_writes_a_checkpoint_and_a_complete_log(tmp_path):
+    scene = write_scene(tmp_path, run={"strain": 5.0})
+    out = tmp_path / "run"
+    command = loopdem("run", str(scene), "--out", str(out), "--no-progress")
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(out / "checkpoint.npz", timeout=120)
+        process.send_signal(signal.SIGTERM)
+        stdout, _ = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 143
+    assert "loopdem run --resume" in stdout
+    assert read_checkpoint(out).header["status"] == "interrupted"
+    log = read_run(out / "run.mcap")
+    assert log.complete and log.status == "interrupted"
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"particles": {"n": 40, "area_fraction": 0.99}},
+        {"models": [{"type": "stokes_drag"}, {"type": "lubrication"}]},
+        {"observers": [{"type": "custom", "path": "no_such_module:Watcher"}]},
+        {"particles": {"file": "missing.npz"}},
+    ],
+)
+def test_bad_input_leaves_no_run_folder(tmp_path, change, capsys):
+    scene = write_scene(tmp_path, **change)
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 2
+    assert not out.exists()
+    assert "error" in capsys.readouterr().err
+
+
+def test_unwritable_output_folder_is_named(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    scene = write_scene(tmp_path)
+    assert main(["run", str(scene), "--out", str(blocker / "run"), "--no-progress"]) == 2
+    assert "a_file" in capsys.readouterr().err
+
+
+def test_resume_needs_a_run_folder(tmp_path, capsys):
+    assert main(["run", "--resume", str(tmp_path)]) == 2
+    assert "not a loopdem run folder" in capsys.readouterr().err
+    os.makedirs(tmp_path / "x")
+    assert main(["run", str(write_scene(tmp_path)), "--resume", str(tmp_path / "x")]) == 2
