@@ -31,7 +31,7 @@ import numpy as np
 from framework.box import LeesEdwardsBox
 from framework.control import Control
 from framework.dynamics import EinsteinConvention, Motion, einstein_viscosity, solve_motion
-from framework.errors import InstabilityError, LoopdemError, RunInterrupted
+from framework.errors import InstabilityError, RunInterrupted
 from framework.forces import ContactModel, Evaluation, ForceModel
 from framework.integrators import Euler, Integrator, StepRule
 from framework.neighbours import NeighbourList, Pairs
@@ -439,7 +439,7 @@ class Simulation:
                             steps_s=f"{steps / (wallclock.perf_counter() - started):.0f}",
                             refresh=False,
                         )
-        except (LoopdemError, KeyboardInterrupt) as error:
+        except BaseException as error:  # every failure closes the observers' files
             interrupted = isinstance(error, RunInterrupted | KeyboardInterrupt)
             summary = RunSummary(
                 steps,
@@ -449,7 +449,7 @@ class Simulation:
                 status="interrupted" if interrupted else "failed",
                 error=str(error) or type(error).__name__,
             )
-            self._finish(summary, bar)
+            self._finish(summary, bar, cause=error)
             raise
         summary = RunSummary(
             steps, self.state.strain, self.state.time, wallclock.perf_counter() - started
@@ -457,11 +457,24 @@ class Simulation:
         self._finish(summary, bar)
         return summary
 
-    def _finish(self, summary: RunSummary, bar: Any) -> None:
+    def _finish(self, summary: RunSummary, bar: Any, cause: BaseException | None = None) -> None:
+        """Close the progress bar and call every observer's ``on_end``, even if one fails.
+
+        A failing ``on_end`` is raised after all observers were closed, unless the run
+        already failed with ``cause``: then it is noted on ``cause``, which propagates.
+        """
         if bar is not None:
             bar.close()
+        failures = []
         for observer in self.observers:
-            observer.on_end(summary)
+            try:
+                observer.on_end(summary)
+            except Exception as error:  # the others must still close their files
+                failures.append(error)
+                if cause is not None:
+                    cause.add_note(f"{type(observer).__name__}.on_end also failed: {error!r}")
+        if failures and cause is None:
+            raise failures[0]
 
     def _next_sample(self, every: float) -> float:
         k = math.floor(self.state.strain / every + _STRAIN_SNAP) + 1

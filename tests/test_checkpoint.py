@@ -123,3 +123,34 @@ def test_numerical_failure_writes_a_failed_checkpoint(tmp_path):
     failed = read_checkpoint(tmp_path / "checkpoint.failed.npz")
     assert failed.header["status"] == "failed"
     assert not (tmp_path / "checkpoint.npz").exists()  # no good state was ever saved
+
+
+class Broken(Rheology):
+    """An observer whose on_end fails."""
+
+    def on_end(self, summary):
+        raise OSError("disk full")
+
+
+class Closing(Rheology):
+    def on_end(self, summary):
+        self.closed_with = summary.status
+
+
+def test_every_observer_is_closed_whatever_fails(tmp_path):
+    # an unexpected exception inside the run still reaches every on_end, and one failing
+    # on_end does not stop the others from closing
+    sim = make_sim(tmp_path)
+    closing = Closing(every=0.005)
+    sim.observers = []
+    sim.attach(Broken(every=0.005))
+    sim.attach(closing)
+
+    def explode(*args):
+        raise ZeroDivisionError("a bug in a model")
+
+    sim.models[1].contribute = explode
+    sim._motion = None
+    with pytest.raises(ZeroDivisionError):
+        sim.run(strain=0.01)
+    assert closing.closed_with == "failed"
