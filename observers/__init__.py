@@ -11,16 +11,20 @@ from typing import Any
 
 from framework.observer import Observer, RunSummary
 from framework.snapshot import Snapshot
+from observers.checkpoint import Checkpoint
 from observers.loops import LoopDecomposition, Loops, decompose
+from observers.rheology import Rheology
 
 _LOGGERS = {"McapLog": "observers.mcap_log", "RerunLog": "observers.rerun_log"}
 
 __all__ = [
+    "Checkpoint",
     "LoopDecomposition",
     "Loops",
     "McapLog",
     "Observer",
     "RerunLog",
+    "Rheology",
     "RunSummary",
     "Snapshot",
     "decompose",
