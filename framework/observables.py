@@ -49,25 +49,13 @@ def relative_viscosity(motion: Motion) -> float:
 def _contact_view(sim: Simulation) -> tuple[ContactView, dict[str, float]]:
     state, pairs = sim.state, sim.pairs
     model = sim.contact_model
-    index = np.flatnonzero(pairs.gap <= 0.0) if model is not None else np.zeros(0, dtype=int)
-    m = len(index)
     extra = {"max_stretch": 0.0, "contact_energy": 0.0}
     if model is None:
-        zeros2 = np.zeros((0, 2))
-        view = ContactView(
-            *(np.zeros(0, dtype=np.int64),) * 2,
-            zeros2,
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0),
-            np.zeros(0),
-            zeros2,
-            zeros2,
-            np.zeros(0, dtype=bool),
-            np.zeros(0, dtype=bool),
-        )
-        return view, extra
+        return ContactView.empty(), extra
     motion = sim.motion()
     forces = model.forces(sim.evaluation())
+    index = forces.pair_index
+    m = len(index)
     total = model.total_force_on_i(sim.evaluation(), motion)
     a_bar = 0.5 * (state.radii[pairs.i[index]] + state.radii[pairs.j[index]])
     overlap = -pairs.gap[index]

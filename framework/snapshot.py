@@ -79,6 +79,13 @@ class ContactView:
     def __len__(self) -> int:
         return len(self.i)
 
+    @classmethod
+    def empty(cls) -> ContactView:
+        """The contacts of a scene without a contact model."""
+        index, vectors, flags = np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0, bool)
+        return cls(index, index, vectors, index, np.zeros(0), np.zeros(0), vectors, vectors,
+                   flags, flags)  # fmt: skip
+
 
 @dataclass(frozen=True)
 class Snapshot:
