@@ -86,9 +86,9 @@ class Simulation:
     >>> state = State(np.array([[2.0, 2.0], [7.0, 7.0]]), np.zeros(2), np.ones(2),
     ...               LeesEdwardsBox(10.0, 10.0))
     >>> sim = Simulation(state, [StokesDrag()], RateControl(1.0))
-    >>> sim.run(strain=0.01)
-    >>> round(sim.state.strain, 12)
-    0.01
+    >>> summary = sim.run(strain=0.01)
+    >>> summary.status, summary.steps, round(sim.state.strain, 12)
+    ('completed', 10, 0.01)
     """
 
     def __init__(
