@@ -217,3 +217,20 @@ def test_blow_up_is_detected_and_names_the_fix(rng):
     )
     with pytest.raises(InstabilityError, match="disp_max|kn"):
         sim.run(strain=1.0)
+
+
+@pytest.mark.parametrize("convention", ["consistent", "literal_2d"])
+def test_einstein_term_of_an_isolated_sphere(convention):
+    # §11 check 1 with the one-body stresslet on: eta_r = 1 + 2.5 phi_3D (volume of a layer
+    # one small radius thick) or 1 + 2.5 phi with the 2D area fraction; no velocity changes
+    state = make_state([[3.0, 3.0], [13.0, 14.0]], [1.0, 1.4])
+    sim = Simulation(state, [StokesDrag()], StressControl(2.0), einstein=convention)
+    area = 20.0 * 20.0
+    if convention == "consistent":
+        expected = 1 + 2.5 * (4 / 3) * math.pi * (1.0 + 1.4**3) / area
+    else:
+        expected = 1 + 2.5 * math.pi * (1.0 + 1.4**2) / area
+    scalars = sim.snapshot().scalars
+    assert scalars["eta_r"] == pytest.approx(expected, rel=1e-14)
+    assert scalars["eta_einstein"] == pytest.approx(expected - 1, rel=1e-13)
+    np.testing.assert_array_equal(sim.motion().velocity, 0.0)
