@@ -73,3 +73,111 @@ def print_table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> Non
         print("  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)))
         if k == 0:
             print("  ".join("-" * w for w in widths))
+
+
+# --- helpers of the accuracy / stability / model studies (issue 6) ----------------------
+
+#: the seed scene's contact dashpot (LF_DEM's default relaxation time 1e-3)
+SEED_DASHPOT = ContactDashpot(relaxation_time=1e-3)
+
+
+def seed_models(
+    kn: float = 2000.0,
+    kt: float | None = None,
+    mu: float | None = 1.0,
+    lubrication: str | None = "tangential",
+    rotation_stresslet: str = "jeffrey",
+    dashpot: ContactDashpot | None = SEED_DASHPOT,
+    bound: str = "mu_(Fn-F0)",
+) -> list:
+    """The seed's model list with each choice exposed.
+
+    ``mu=None`` drops friction (no tangential springs), ``lubrication=None`` drops
+    the lubrication model, ``dashpot=None`` the contact dashpot; ``kt`` defaults
+    to ``kn / 2`` with friction and 0 without.
+    """
+    models: list = [StokesDrag()]
+    if lubrication is not None:
+        models.append(Lubrication(mode=lubrication, rotation_stresslet=rotation_stresslet))
+    friction = CriticalLoad(mu, bound=bound) if mu is not None else None
+    if kt is None:
+        kt = kn / 2 if friction is not None else 0.0
+    models.append(LinearSpringContact(kn=kn, kt=kt, friction=friction, dashpot=dashpot))
+    return models
+
+
+def lees_edwards_difference(a: np.ndarray, b: np.ndarray, box: LeesEdwardsBox) -> np.ndarray:
+    """Displacement ``a - b`` of two sets of wrapped positions in the same sheared box.
+
+    A particle that crossed the top/bottom boundary in one run and not in the
+    other is compared through the Lees–Edwards image (x shifted by the offset).
+    """
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    up = d[:, 1] > 0.5 * box.ly
+    down = d[:, 1] < -0.5 * box.ly
+    d[up, 1] -= box.ly
+    d[up, 0] -= box.offset
+    d[down, 1] += box.ly
+    d[down, 0] += box.offset
+    d[:, 0] -= box.lx * np.round(d[:, 0] / box.lx)
+    return d
+
+
+def rms_difference(a: np.ndarray, b: np.ndarray, box: LeesEdwardsBox) -> float:
+    """Root-mean-square of :func:`lees_edwards_difference` over particles [a]."""
+    d = lees_edwards_difference(a, b, box)
+    return float(np.sqrt(np.mean(np.einsum("ij,ij->i", d, d))))
+
+
+def contact_energy(sim: Simulation) -> tuple[float, int]:
+    """Spring energy ``sum (kn a_bar d^2 + kt a_bar |zeta|^2) / 2`` [F0 a] and the contact count."""
+    model = sim.contact_model
+    if model is None:
+        return 0.0, 0
+    pairs, state = sim.pairs, sim.state
+    index = np.flatnonzero(pairs.gap <= 0.0)
+    a_bar = 0.5 * (state.radii[pairs.i[index]] + state.radii[pairs.j[index]])
+    energy = 0.5 * model.kn * a_bar * pairs.gap[index] ** 2
+    stretch = state.contacts.stretch
+    if stretch is not None and len(index):
+        energy = energy + 0.5 * model.kt * a_bar * np.einsum("ij,ij->i", stretch, stretch)
+    return float(energy.sum()), len(index)
+
+
+def write_csv(path: Path, headers: Sequence[str], rows: Sequence[Sequence[object]]) -> None:
+    """Write a header and rows to ``path`` (folders created)."""
+    import csv
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(headers)
+        writer.writerows(rows)
+
+
+def machine_note() -> str:
+    """One line on the machine: cores and load average (the cores are shared)."""
+    import os
+
+    load = os.getloadavg()
+    return (
+        f"{os.cpu_count()} cores, shared with other jobs; load average "
+        f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1 / 5 / 15 min)"
+    )
+
+
+def relaxation_times(kn: float, kt: float, dashpot_time: float = 1e-3) -> tuple[float, float]:
+    """Relaxation times (tau_n, tau_t) [1/gd0] of a small–small contact (PHYSICS.md §8.4).
+
+    Normal: the two-body mode with drag and the dashpot in parallel,
+    ``tau_n = (1 + beta_n s) / (kn a_bar s)`` with ``s = 1/a_i + 1/a_j = 2``,
+    ``a_bar = 1`` and ``beta_n = kn tau`` for a dashpot of relaxation time
+    ``tau > 0`` (``1/(4 delta_L) = 250`` for lubrication at contact,
+    ``dashpot_time <= 0``), i.e. ``tau_n = 1/(2 kn) + tau``. Tangential: the
+    isolated sliding mode with drag and the default tangential dashpot,
+    ``tau_t = 1 / (0.70 kt a_bar)``. Explicit Euler is stable for ``dt < 2 tau``.
+    """
+    beta_n = kn * dashpot_time if dashpot_time > 0 else 250.0
+    tau_n = (1.0 + 2.0 * beta_n) / (2.0 * kn)
+    tau_t = 1.0 / (0.70 * kt) if kt > 0 else float("inf")
+    return tau_n, tau_t
