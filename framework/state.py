@@ -59,21 +59,6 @@ class ContactStore:
             self.friction_state.copy(),
         )
 
-    def lookup(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Find ``keys`` in the store.
-
-        Returns
-        -------
-        index : (K,) int64
-            Position in the store (meaningful only where ``found``).
-        found : (K,) bool
-            Whether the key is in the store.
-        """
-        index = np.searchsorted(self.keys, keys)
-        index = np.minimum(index, max(len(self.keys) - 1, 0))
-        found = self.keys[index] == keys if len(self.keys) else np.zeros(len(keys), dtype=bool)
-        return index, found
-
 
 @dataclass
 class State:

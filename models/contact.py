@@ -221,6 +221,50 @@ def _dashpot_forces(
     return generalized, force_on_i, stress
 
 
+@njit(cache=True)
+def _carry_over(
+    old_keys: np.ndarray,
+    old_stretch: np.ndarray,
+    old_state: np.ndarray,
+    keys: np.ndarray,
+    index: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    gap: np.ndarray,
+    radii: np.ndarray,
+    kn: float,
+    kt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Match new contacts to the old ones (both key lists sorted) and project the stretch.
+
+    Returns the projected stretch (zero for new contacts), the previous friction
+    state (``NOT_FRICTIONAL`` for new ones), the spring normal force ``kn a_bar d``
+    and the tangential stiffness ``kt a_bar`` of each new contact.
+    """
+    m = len(keys)
+    stretch = np.zeros((m, 2))
+    previous = np.full(m, NOT_FRICTIONAL, dtype=np.int8)
+    normal_force = np.empty(m)
+    stiffness = np.empty(m)
+    q = 0
+    for c in range(m):
+        while q < len(old_keys) and old_keys[q] < keys[c]:
+            q += 1
+        row = index[c]
+        nx, ny = normal[row, 0], normal[row, 1]
+        if q < len(old_keys) and old_keys[q] == keys[c]:
+            zx, zy = old_stretch[q, 0], old_stretch[q, 1]
+            along = zx * nx + zy * ny
+            stretch[c, 0] = zx - along * nx
+            stretch[c, 1] = zy - along * ny
+            previous[c] = old_state[q]
+        a_bar = 0.5 * (radii[i[row]] + radii[j[row]])
+        normal_force[c] = -kn * a_bar * gap[row]
+        stiffness[c] = kt * a_bar
+    return stretch, previous, normal_force, stiffness
+
+
 @dataclass(frozen=True)
 class ContactDashpot:
     """Implicit contact dashpot (PHYSICS.md §6.2), part of R_FU.
@@ -482,20 +526,16 @@ class LinearSpringContact(ContactModel):
         index = np.flatnonzero(pairs.gap <= 0.0)
         keys = pairs.keys[index]
         old = state.contacts
-        position, found = old.lookup(keys)
-        previous_state = np.full(len(keys), NOT_FRICTIONAL, dtype=np.int8)
-        previous_state[found] = old.friction_state[position[found]]
         if self.friction is None or old.stretch is None:
-            state.contacts = ContactStore(keys, None, previous_state * 0 + NOT_FRICTIONAL)
+            flags = np.full(len(keys), NOT_FRICTIONAL, dtype=np.int8)
+            state.contacts = ContactStore(keys, None, flags)
             return
-        stretch = np.zeros((len(keys), 2))
-        stretch[found] = old.stretch[position[found]]
-        normal = pairs.normal[index]
-        stretch -= np.einsum("ij,ij->i", stretch, normal)[:, None] * normal
-        a_bar = 0.5 * (state.radii[pairs.i[index]] + state.radii[pairs.j[index]])
-        normal_force = self.kn * a_bar * (-pairs.gap[index])
+        stretch, previous_state, normal_force, stiffness = _carry_over(
+            old.keys, old.stretch, old.friction_state, keys, index, pairs.i, pairs.j,
+            pairs.normal, pairs.gap, state.radii, self.kn, self.kt,
+        )  # fmt: skip
         stretch, friction_state = self.friction.apply(
-            normal_force, stretch, self.kt * a_bar, previous_state
+            normal_force, stretch, stiffness, previous_state
         )
         state.contacts = ContactStore(keys, stretch, friction_state)
 
