@@ -4,6 +4,8 @@
 runs a scene; ``loopdem validate SCENE.yaml`` checks it; ``loopdem schema``
 prints the JSON schema of scene files; ``loopdem info RUN.mcap`` summarises a run
 log; ``loopdem replay RUN.mcap [-o RUN.rrd]`` rebuilds a rerun recording from it.
+``loopdem sweep SWEEP.yaml --out DIR`` runs a parameter sweep on Dask;
+``loopdem figures DIR`` draws the seed's figures from its results table.
 ``loopdem run --resume DIR`` continues an interrupted run (``framework.runner``).
 Exit codes: 0 success, 2 bad input, 3 numerical failure, 75 wall-clock limit,
 130 SIGINT, 143 SIGTERM.
@@ -137,6 +139,43 @@ def command_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_sweep(args: argparse.Namespace) -> int:
+    """Run a sweep (framework.sweep); exit 3 when a point failed."""
+    from framework.sweep import expand, load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    if args.dry_run:
+        points = expand(sweep, Path(args.sweep).parent)
+        for point in points:
+            derived = " ".join(
+                f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                for k, v in point.derived.items()
+            )
+            print(f"{point.id}  {point.label}  {derived}".rstrip())
+        print(f"# {len(points)} point(s)")
+        return 0
+    out = Path(args.out) if args.out else Path("runs") / sweep.name
+    result = run_sweep(
+        Path(args.sweep),
+        out,
+        client=args.scheduler,
+        workers=args.workers,
+        progress=not args.no_progress,
+        progress_interval=args.progress_interval,
+    )
+    return EXIT_NUMERICAL if result.failed else 0
+
+
+def command_figures(args: argparse.Namespace) -> int:
+    """Draw the seed's figures from one or more sweep results tables (framework.figures)."""
+    from framework.figures import draw_figures
+
+    written = draw_figures(args.dirs, out_dir=args.out)
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``loopdem``."""
     parser = argparse.ArgumentParser(prog="loopdem", description=__doc__.splitlines()[0])
@@ -169,6 +208,27 @@ def make_parser() -> argparse.ArgumentParser:
     replay.add_argument("-o", "--output", help="RUN.rrd to write (default: next to RUN.mcap)")
     replay.add_argument("--overwrite", action="store_true", help="replace an existing RUN.rrd")
     replay.set_defaults(func=command_replay)
+    sweep = sub.add_parser("sweep", help="run a parameter sweep on Dask (resumable)")
+    sweep.add_argument("sweep", help="sweep YAML file")
+    sweep.add_argument("--out", help="output folder (default runs/<sweep name>)")
+    sweep.add_argument(
+        "--scheduler", metavar="ADDR", help="Dask scheduler, e.g. tcp://host:8786 (default: local)"
+    )
+    sweep.add_argument("--workers", type=int, help="worker processes of the local cluster")
+    sweep.add_argument("--dry-run", action="store_true", help="list the points, run nothing")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress lines")
+    sweep.add_argument(
+        "--progress-interval",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="seconds between progress blocks (default 30)",
+    )
+    sweep.set_defaults(func=command_sweep)
+    figures = sub.add_parser("figures", help="draw the seed's figures from sweep results")
+    figures.add_argument("dirs", nargs="+", metavar="DIR", help="sweep output folder(s)")
+    figures.add_argument("--out", help="figure folder (default: DIR/figures of the first DIR)")
+    figures.set_defaults(func=command_figures)
     return parser
 
 

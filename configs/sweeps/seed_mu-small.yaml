@@ -1,0 +1,18 @@
+# seed_mu.yaml cut to about an hour on 2 cores: N = 200, 7 strain units (2 discarded),
+# the 8 stresses of seed_phi-small.yaml (see its cost note).
+#   loopdem sweep configs/sweeps/seed_mu-small.yaml --out runs/seed_mu-small
+schema_version: 1
+name: seed_mu-small
+base: ../seed_base.yaml
+set:
+  particles.n: 200
+  run.strain: 7.0
+grid:
+  models.linear_spring_contact.friction.mu: [0.1, 0.3, 0.5, 1.0, 10.0]
+  control.stress: [0.1, 0.3, 1.0, 2.0, 5.0, 10.0, 30.0, 100.0]
+derived:
+  models.linear_spring_contact.kn: "max(1e3, 100 * {control.stress})"
+  models.linear_spring_contact.kt: "{models.linear_spring_contact.kn} / 2"
+analysis:
+  transient: 2.0
+  blocks: 5

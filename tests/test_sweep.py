@@ -1,0 +1,366 @@
+"""Sweeps (framework.sweep) on a Dask LocalCluster, and the seed figures (framework.figures).
+
+The scenes are tiny (40 particles, contact-only, 0.02 strain in 10 samples), so a
+point takes about a second; what is checked is the machinery: expansion and
+validation of sweep files, the end-to-end run on Dask, resume, failure isolation,
+the columns of the results table, the identity of a sweep point with a plain run
+of its scene, and the figures drawn from a stored table.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from framework.build import build_simulation
+from framework.cli import main
+from framework.config import load_scene
+from framework.errors import ConfigError
+from framework.figures import figure_snapshots, load_results
+from framework.sweep import (
+    evaluate_expression,
+    expand,
+    parse_sweep,
+    point_row,
+    read_table,
+    run_sweep,
+)
+
+DATA = Path(__file__).parent / "data"
+
+TINY_SCENE = {
+    "name": "tiny",
+    "seed": 2,
+    "particles": {"n": 40, "area_fraction": 0.78},
+    "control": {"type": "stress", "stress": 10.0},
+    "models": [
+        {"type": "stokes_drag"},
+        {
+            "type": "linear_spring_contact",
+            "kn": 2000.0,
+            "friction": {"type": "critical_load", "mu": 1.0},
+        },
+    ],
+    "run": {"strain": 0.02},
+    "observers": [{"type": "rheology", "every": 0.002}, {"type": "loops", "every": 0.002}],
+}
+
+
+def tiny_sweep(**changes):
+    data = {
+        "schema_version": 1,
+        "name": "tiny",
+        "scene": TINY_SCENE,
+        "grid": {"control.stress": [3.0, 30.0]},
+        "derived": {
+            "models.linear_spring_contact.kn": "max(1e3, 100 * {control.stress})",
+            "models.linear_spring_contact.kt": "{models.linear_spring_contact.kn} / 2",
+        },
+        "analysis": {"transient": 0.004, "blocks": 2},
+    }
+    data.update(changes)
+    return parse_sweep(data)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        local = distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+    yield local
+    local.close()
+
+
+@pytest.fixture(scope="module")
+def client(cluster):
+    from distributed import Client
+
+    with Client(cluster) as connected:
+        yield connected
+
+
+# --- the sweep file -------------------------------------------------------------------
+def test_expansion_grid_points_derived_and_stable_ids():
+    sweep = tiny_sweep(
+        grid={
+            "particles.area_fraction": [0.76, 0.78],
+            "control.stress": {"logspace": [1.0, 100.0, 3]},
+        },
+        points=[{"particles.area_fraction": 0.8, "control.stress": 5.0}],
+    )
+    points = expand(sweep)
+    assert len(points) == 2 * 3 + 1
+    # the first grid key varies slowest; logspace values read as written
+    assert [p.values["control.stress"] for p in points[:3]] == [1.0, 10.0, 100.0]
+    assert points[-1].values == {"particles.area_fraction": 0.8, "control.stress": 5.0}
+    # derived fields follow the stress (the README's kn rule), kt from the derived kn
+    contact = {p.values["control.stress"]: p.scene.models[1] for p in points}
+    assert contact[1.0].kn == 1000.0 and contact[100.0].kn == 10000.0
+    assert contact[100.0].kt == 5000.0
+    # ids: unique, the scene's name, reproducible, and named by the values
+    ids = [p.id for p in points]
+    assert len(set(ids)) == len(ids)
+    assert all(p.scene.name == p.id for p in points)
+    assert ids == [p.id for p in expand(sweep)]
+    assert ids[0].startswith("area_fraction0.76_stress1-")
+    # a change to the run makes different points: every id changes
+    longer = expand(tiny_sweep(set={"run.strain": 0.04}))
+    assert {p.id for p in longer}.isdisjoint(p.id for p in expand(tiny_sweep()))
+
+
+def test_table_rule_and_models_by_index():
+    sweep = tiny_sweep(
+        derived={"models.1.kn": {"of": "control.stress", "table": {3.0: 1500.0, 30.0: 4000.0}}}
+    )
+    assert [p.scene.models[1].kn for p in expand(sweep)] == [1500.0, 4000.0]
+    missing = tiny_sweep(derived={"models.1.kn": {"of": "control.stress", "table": {3.0: 1.0}}})
+    with pytest.raises(ConfigError, match="no entry for control.stress = 30"):
+        expand(missing)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"grid": {"control.strss": [1.0]}}, "strss"),
+        ({"grid": {"models.coulomb.mu": [1.0]}}, "0 entries of type 'coulomb'"),
+        ({"set": {"control.stress": 1.0}}, "both fixed in 'set' and varied"),
+        ({"derived": {"models.1.kn": "__import__('os')"}}, "'models.1.kn': .*only the functions"),
+        ({"derived": {"models.1.kn": "{control.stress}.real"}}, "not allowed"),
+        ({"derived": {"models.1.kn": "open({control.stress})"}}, "only the functions"),
+        ({"derived": {"models.1.kn": "1 +"}}, "not valid"),
+        (
+            {"derived": {"models.1.kt": "{models.1.kn} / 2", "models.1.kn": "100"}},
+            "derived after it",
+        ),
+        ({"analysis": {"transient": 0.02}}, "must be shorter than run.strain"),
+        ({"grid": {"control.stress": [-1.0]}}, "greater than 0"),
+        ({"unknown": 1}, "Extra inputs are not permitted"),
+        ({"grid": {"control.stress": {"logspace": [0.0, 1.0, 3]}}}, "start and stop > 0"),
+    ],
+)
+def test_invalid_sweeps_are_refused_with_the_key(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        expand(tiny_sweep(**changes))
+
+
+def test_scene_without_rheology_is_refused():
+    scene = dict(TINY_SCENE, observers=[{"type": "loops", "every": 0.002}])
+    with pytest.raises(ConfigError, match="no rheology observer"):
+        expand(tiny_sweep(scene=scene))
+
+
+def test_expressions_are_arithmetic_only():
+    values = {"a": 4.0, "b.c": 0.5}.get
+    assert evaluate_expression("{a} ** 2 / {b.c} - 1", values) == 31.0
+    assert evaluate_expression("sqrt({a}) if {a} > 1 else -1", values) == 2.0
+    assert evaluate_expression("round(log10(100 * {a}), 3)", values) == round(math.log10(400), 3)
+    assert math.isclose(evaluate_expression("2 * pi * {b.c}", values), math.pi)
+    for bad in ("[1, 2]", "lambda: 1", "{a}.__class__", "x", "max(key=1)"):
+        with pytest.raises(ValueError):
+            evaluate_expression(bad, values)
+    with pytest.raises(ConfigError, match="failed"):
+        evaluate_expression("1 / ({a} - 4)", values)
+
+
+def test_sweep_files_shipped_with_the_project_expand():
+    folder = Path(__file__).parents[1] / "configs" / "sweeps"
+    sizes = {}
+    for path in sorted(folder.glob("*.yaml")):
+        points = expand(parse_sweep(yaml.safe_load(path.read_text()), str(path), folder))
+        sizes[path.stem] = len(points)
+        for point in points:
+            contact = point.scene.models[2]
+            stress = point.scene.control.stress
+            assert contact.kn == max(1e3, 100 * stress) and contact.kt == contact.kn / 2
+    assert sizes == {"seed_mu": 60, "seed_mu-small": 40, "seed_phi": 48, "seed_phi-small": 32}
+
+
+# --- averages ---------------------------------------------------------------------------
+def test_steady_viscosity_is_sigma_over_the_mean_rate():
+    """eta_steady = sigma~ Δt/Δγ over the kept window (PHYSICS.md §9), next to <eta_r(t)>."""
+    strain = np.arange(1, 21) * 0.1
+    rate = np.where(np.arange(20) % 2 == 0, 1.0, 3.0)  # alternating rates between samples
+    time = np.cumsum(0.1 / rate)
+    sigma = 6.0
+    series = {
+        "n_particles": np.array(40),
+        "rheology/strain": strain,
+        "rheology/time": time,
+        "rheology/eta_r": sigma / rate,
+        "rheology/shear_rate": rate,
+    }
+    scene = expand(tiny_sweep(grid={"control.stress": [sigma]}))[0].scene
+    row = point_row(series, scene, transient=0.0, blocks=4)
+    assert math.isclose(row["eta_steady_mean"], sigma * time[-1] / strain[-1], rel_tol=1e-12)
+    assert math.isclose(row["shear_rate_steady"], strain[-1] / time[-1], rel_tol=1e-12)
+    assert math.isclose(row["eta_r_mean"], np.mean(sigma / rate), rel_tol=1e-12)
+    assert row["eta_steady_mean"] != row["eta_r_mean"]  # 1/<gd> is not <1/gd>
+    assert math.isnan(row["n_3_mean"])  # no loop records: missing, not zero
+
+
+# --- running on Dask --------------------------------------------------------------------
+REQUIRED_COLUMNS = [
+    "point_id",
+    "status",
+    "control.stress",
+    "n_particles",
+    "phi",
+    "sigma",
+    "mu",
+    "eta_steady_mean",
+    "eta_steady_err",
+    "shear_rate_steady",
+    *[
+        f"{name}_{kind}"
+        for name in ("eta_r", "shear_rate", "N1", "N2", "pressure", "Z", "Z_mu")
+        for kind in ("mean", "err")
+    ],
+    *[
+        f"{name}{scale}_{kind}"
+        for name in ["isolated", "connected"] + [f"n_{order}" for order in range(3, 9)]
+        for scale in ("", "_per_particle")
+        for kind in ("mean", "err")
+    ],
+    *[
+        f"stress_{name}_{kind}"
+        for name in [str(order) for order in range(3, 9)] + ["connected", "isolated"]
+        for kind in ("mean", "err")
+    ],
+]
+
+
+def test_two_point_sweep_end_to_end_then_resume(tmp_path, client, cluster):
+    out = tmp_path / "sweep"
+    result = run_sweep(tiny_sweep(), out, client=client, progress_interval=0.5)
+    assert sorted(result.completed) == sorted(p.id for p in expand(tiny_sweep()))
+    assert not result.failed and not result.skipped
+    for point_id in result.completed:
+        folder = out / "points" / point_id
+        for name in ("scene.yaml", "rheology.csv", "series.npz", "snapshot.npz", "done.json"):
+            assert (folder / name).is_file(), name
+        assert load_scene(folder / "scene.yaml").name == point_id
+    for table_file in ("results.csv", "results.parquet"):
+        table = read_table(out / table_file)
+        missing = [c for c in REQUIRED_COLUMNS if c not in table]
+        assert not missing, missing
+        assert list(table["control.stress"]) == [3.0, 30.0]
+        assert list(table["status"]) == ["completed", "completed"]
+        assert np.all(table["eta_steady_mean"] > 1.0)  # the solvent alone gives 1
+        assert np.all(table["samples"] == 8)  # 10 samples, 2 in the transient
+    # resume through the scheduler's address: nothing runs again, same table
+    before = (out / "results.csv").read_text()
+    marker = out / "points" / result.completed[0] / "done.json"
+    stamp = marker.stat().st_mtime_ns
+    again = run_sweep(tiny_sweep(), out, client=cluster.scheduler_address, progress=False)
+    assert sorted(again.skipped) == sorted(result.completed) and not again.completed
+    assert marker.stat().st_mtime_ns == stamp
+    assert (out / "results.csv").read_text() == before
+    # a new analysis section recomputes the rows from the stored series without runs
+    longer = run_sweep(
+        tiny_sweep(analysis={"transient": 0.01, "blocks": 2}), out, client=client, progress=False
+    )
+    assert not longer.completed
+    assert list(read_table(out)["samples"]) == [5, 5]
+
+
+def test_sweep_point_is_the_run_of_its_scene(tmp_path, client):
+    """A sweep point runs its scene.yaml exactly: the progress reporter adds no steps."""
+    out = tmp_path / "sweep"
+    result = run_sweep(tiny_sweep(grid={"control.stress": [30.0]}), out, client=client)
+    folder = out / "points" / result.completed[0]
+    sim = build_simulation(load_scene(folder / "scene.yaml"))
+    summary = sim.run(strain=0.02)
+    with np.load(folder / "series.npz") as stored:
+        np.testing.assert_array_equal(stored["rheology/eta_r"], sim.observers[0].columns()["eta_r"])
+        np.testing.assert_array_equal(stored["loops/n_3"], sim.observers[1].as_arrays()["n_3"])
+    assert json.loads((folder / "done.json").read_text())["steps"] == summary.steps
+
+
+def test_failing_point_is_reported_and_the_others_finish(tmp_path, capsys, client):
+    """An overlap limit no step can meet makes one point fail (InstabilityError).
+
+    The first run uses the default embedded LocalCluster.
+    """
+    sweep = tiny_sweep(
+        grid={},
+        points=[
+            {"control.stress": 3.0},
+            {"control.stress": 30.0, "run.overlap_limit": 1e-9},
+            {"control.stress": 10.0},
+        ],
+    )
+    out = tmp_path / "sweep"
+    result = run_sweep(sweep, out, client=None, workers=2, progress_interval=0.5)
+    assert len(result.completed) == 2 and len(result.failed) == 1
+    failed = result.failed[0]
+    assert "InstabilityError" in result.errors[failed] and "overlap" in result.errors[failed]
+    folder = out / "points" / failed
+    assert (folder / "error.txt").is_file() and not (folder / "done.json").exists()
+    table = read_table(out / "results.csv")
+    assert list(table["status"]) == ["completed", "failed", "completed"]
+    assert "InstabilityError" in table["error"][1]
+    assert math.isnan(table["eta_steady_mean"][1])
+    printed = capsys.readouterr().out
+    assert "FAILED" in printed and "[3/3]" in printed and "overall:" in printed
+    # a rerun retries only the failed point
+    again = run_sweep(sweep, out, client=client, progress=False)
+    assert len(again.skipped) == 2 and again.failed == [failed]
+
+
+def test_cli_sweep_dry_run_and_errors(tmp_path, capsys):
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(tiny_sweep().model_dump(mode="json")))
+    assert main(["sweep", str(path), "--dry-run"]) == 0
+    printed = capsys.readouterr().out
+    assert "stress3-" in printed and "kn=1000" in printed and "# 2 point(s)" in printed
+    path.write_text("name: broken\nanalysis: {transient: -1}\n")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "transient" in capsys.readouterr().err
+
+
+# --- figures ------------------------------------------------------------------------------
+def test_figures_from_a_stored_table(tmp_path, capsys):
+    """Every figure but the snapshots (which need point folders) from a committed table."""
+    table = tmp_path / "results.csv"
+    shutil.copy(DATA / "sweep_results_small.csv", table)
+    assert main(["figures", str(tmp_path), "--out", str(tmp_path / "figures")]) == 0
+    names = {p.name for p in (tmp_path / "figures").iterdir()}
+    expected = {
+        "fig3_flow_curves_phi.png",
+        "fig5_edges_phi.png",
+        "fig6_n3_n4_phi.png",
+        "fig7_flow_curves_mu.png",
+        "fig8_n3_n4_mu.png",
+        "fig9_collapse.png",
+        "figS1_stress_per_loop_order.png",
+        "figS2_loops_vs_order.png",
+        "figS5_n5_n8_phi.png",
+        "figS6_edges_mu.png",
+        "figS7_eta_vs_n4.png",
+        "fits.json",
+    }
+    assert expected <= names
+    assert "fig4_snapshots.png" not in names
+    fits = json.loads((tmp_path / "figures" / "fits.json").read_text())["collapse"]
+    assert fits["n_3"]["x_j"] > fits["n_3"]["x_max"] and fits["n_3"]["alpha"] > 0
+    assert fits["points_fitted"] >= 4
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_snapshot_figure_from_point_folders(tmp_path, client):
+    out = tmp_path / "sweep"
+    run_sweep(tiny_sweep(), out, client=client, progress=False)
+    data = load_results([out])
+    assert data.folders[0] == out / "points" / data.columns["point_id"][0]
+    path = figure_snapshots(data, tmp_path / "fig4.png")
+    assert path is not None and path.stat().st_size > 10_000
