@@ -45,7 +45,7 @@ Output folder
 ::
 
     OUT/sweep.yaml                    # the sweep file as read, and its points
-    OUT/results.csv, results.parquet  # one row per point
+    OUT/results.csv, results.parquet  # one row per point (rewritten as points finish)
     OUT/points/<id>/scene.yaml        # the resolved scene of the point
     OUT/points/<id>/...               # files of the scene's observers (rheology.csv, run.mcap)
     OUT/points/<id>/series.npz        # per-sample rheology and loop records
@@ -906,6 +906,24 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def _checkpoint_to_resume(folder: Path, scene: SceneConfig) -> Any:
+    """The folder's checkpoint when the scene has a checkpoint observer and wrote it, else None."""
+    from framework.checkpoint import CHECKPOINT_NAME, read_checkpoint
+    from framework.checkpoint import scene_hash as checkpoint_hash
+
+    if not any(o.type == "checkpoint" for o in scene.observers):
+        return None
+    if not (folder / CHECKPOINT_NAME).is_file():
+        return None
+    try:
+        checkpoint = read_checkpoint(folder / CHECKPOINT_NAME)
+    except (ConfigError, OSError, ValueError, KeyError):
+        return None
+    if checkpoint.header.get("scene_hash") != checkpoint_hash(dump_scene(scene)):
+        return None
+    return checkpoint
+
+
 def run_point(task: PointTask) -> dict[str, Any]:
     """Run one sweep point in its folder; the function each Dask task calls.
 
@@ -915,6 +933,11 @@ def run_point(task: PointTask) -> dict[str, Any]:
     ``snapshot.npz``, the row to ``summary.json`` and finally ``done.json``. Any
     exception is caught: its traceback goes to ``error.txt`` and the point is
     reported as failed, so one point cannot stop the others.
+
+    When the scene has a ``checkpoint`` observer and the folder holds a
+    checkpoint of this very scene (a point stopped by a killed worker or a
+    batch job's end), the run continues from it instead (bit-identically, as
+    ``loopdem run --resume``), keeping the files of the first part.
 
     Parameters
     ----------
@@ -932,9 +955,11 @@ def run_point(task: PointTask) -> dict[str, Any]:
     started = time.perf_counter()
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)
-    _clear(folder, keep=["scene.yaml"])
     report = _reporter(task)
     scene = parse_scene(task.scene, f"point {task.point_id}")
+    checkpoint = _checkpoint_to_resume(folder, scene)
+    if checkpoint is None:
+        _clear(folder, keep=["scene.yaml"])
     (folder / "scene.yaml").write_text(dump_scene(scene))
     total = float(scene.run.strain or 0.0)
     report({"event": "start", "total": total})
@@ -942,22 +967,31 @@ def run_point(task: PointTask) -> dict[str, Any]:
         sim = build_simulation(scene, folder)
         every = min(o.every for o in scene.observers if o.type == "rheology")
         sim.attach(_ProgressReporter(every, report, interval=2.0))
-        summary = sim.run(strain=scene.run.strain, time=scene.run.time)
+        strain = scene.run.strain
+        if checkpoint is not None:
+            from framework.checkpoint import restore
+
+            restore(sim, checkpoint)
+            strain = (scene.run.strain or 0.0) - sim.state.strain
+            report({"event": "progress", "strain": sim.state.strain, "eta_r": float("nan")})
+        if strain is None or strain > 1e-9 * max(1.0, total):
+            sim.run(strain=strain)
         series = _series(sim)
         np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
         np.savez_compressed(folder / "snapshot.npz", **_final_snapshot(sim, scene))  # type: ignore[arg-type]
         row = point_row(
             series, scene, task.transient, task.blocks, values=task.values, point_id=task.point_id
         )
-        row.update(steps=summary.steps, wall_s=time.perf_counter() - started)
+        row.update(steps=sim.state.step, wall_s=time.perf_counter() - started)
         _write_json(folder / "summary.json", row)
         _write_json(
             folder / DONE_FILE,
             {
                 "point_id": task.point_id,
                 "scene_hash": scene_hash(scene),
-                "steps": summary.steps,
-                "strain": summary.strain,
+                "steps": sim.state.step,
+                "strain": sim.state.strain,
+                "resumed_from_strain": None if checkpoint is None else checkpoint.strain,
                 "wall_s": row["wall_s"],
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             },
@@ -1495,7 +1529,22 @@ def run_sweep(
             flush=True,
         )
     if pending:
-        _run_pending(sweep, pending, out, client, workers, progress_interval, stream, rows, result)
+
+        def partial_table() -> None:  # the table so far, after every finished point
+            write_table([rows[p.id] for p in points if p.id in rows], out)
+
+        _run_pending(
+            sweep,
+            pending,
+            out,
+            client,
+            workers,
+            progress_interval,
+            stream,
+            rows,
+            result,
+            partial_table,
+        )
     result.rows = [rows[p.id] for p in points if p.id in rows]
     result.table, _ = write_table(result.rows, out)
     result.wall_s = time.monotonic() - started
@@ -1521,6 +1570,7 @@ def _run_pending(
     stream: IO[str] | None,
     rows: dict[str, dict[str, Any]],
     result: SweepResult,
+    on_row: Callable[[], None],
 ) -> None:
     from distributed import wait
 
@@ -1575,6 +1625,8 @@ def _run_pending(
                     result.failed.append(point.id)
                     result.errors[point.id] = outcome["error"]
                 display.point_finished(point, outcome)
+            if done:
+                on_row()
             display.status()
     finally:
         for future in futures:

@@ -364,3 +364,40 @@ def test_snapshot_figure_from_point_folders(tmp_path, client):
     assert data.folders[0] == out / "points" / data.columns["point_id"][0]
     path = figure_snapshots(data, tmp_path / "fig4.png")
     assert path is not None and path.stat().st_size > 10_000
+
+
+def test_point_with_checkpoints_resumes_mid_run(tmp_path, client):
+    """A point whose worker died after a checkpoint continues from it, bit-identically."""
+    observers = TINY_SCENE["observers"] + [{"type": "checkpoint", "every": 0.008}]
+    sweep = tiny_sweep(scene=dict(TINY_SCENE, observers=observers), grid={"control.stress": [30.0]})
+    out = tmp_path / "sweep"
+    first = run_sweep(sweep, out, client=client, progress=False)
+    folder = out / "points" / first.completed[0]
+    with np.load(folder / "series.npz") as stored:
+        reference = {k: stored[k] for k in stored.files}
+    steps = json.loads((folder / "done.json").read_text())["steps"]
+    # killed after the periodic checkpoint at strain 0.016, before the end: no marker
+    shutil.copy(folder / "checkpoint.prev.npz", folder / "checkpoint.npz")
+    (folder / "done.json").unlink()
+    again = run_sweep(sweep, out, client=client, progress=False)
+    assert again.completed == first.completed
+    marker = json.loads((folder / "done.json").read_text())
+    assert 0 < marker["resumed_from_strain"] < 0.02 - 1e-9
+    assert marker["steps"] == steps
+    with np.load(folder / "series.npz") as stored:
+        for key in ("rheology/strain", "rheology/eta_r", "loops/n_3", "loops/connected"):
+            np.testing.assert_array_equal(stored[key], reference[key])
+
+
+def test_points_write_the_logs_of_their_scene(tmp_path, client):
+    """An mcap observer in the base scene gives every point its own run.mcap."""
+    from framework.io import read_run
+
+    observers = TINY_SCENE["observers"] + [{"type": "mcap", "every": 0.01}]
+    sweep = tiny_sweep(scene=dict(TINY_SCENE, observers=observers))
+    out = tmp_path / "sweep"
+    result = run_sweep(sweep, out, client=client, progress=False)
+    for point_id in result.completed:
+        log = read_run(out / "points" / point_id / "run.mcap")
+        assert log.complete and log.n_samples == 2
+        assert log.header.scene.name == point_id
