@@ -14,6 +14,7 @@ from pathlib import Path
 
 
 def is_numba(module_name: str, qualified: str) -> bool:
+    """Whether ``module_name.qualified`` is a numba dispatcher."""
     try:
         target = importlib.import_module(module_name)
         for part in qualified.split("."):
@@ -24,6 +25,7 @@ def is_numba(module_name: str, qualified: str) -> bool:
 
 
 def main(path: str) -> int:
+    """Print the untested public functions of a coverage JSON report."""
     report = json.loads(Path(path).read_text())
     untested, compiled = [], 0
     for filename, data in sorted(report["files"].items()):
