@@ -120,7 +120,12 @@ def write_checkpoint(
         handle.flush()
         os.fsync(handle.fileno())
     if keep_previous and target.exists():
-        os.replace(target, directory / PREVIOUS_NAME)
+        # the current checkpoint becomes the previous one without ever leaving the
+        # folder without a checkpoint.npz: hard link, then atomic renames
+        link = directory / f".{PREVIOUS_NAME}.{os.getpid()}.tmp"
+        link.unlink(missing_ok=True)
+        os.link(target, link)
+        os.replace(link, directory / PREVIOUS_NAME)
     os.replace(temporary, target)
     descriptor = os.open(directory, os.O_RDONLY)
     try:
@@ -134,7 +139,13 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     """Read a checkpoint file or the latest one in a run folder."""
     path = Path(path)
     if path.is_dir():
-        path = path / CHECKPOINT_NAME
+        # a folder: its latest checkpoint (the previous one if the latest is missing)
+        latest = path / CHECKPOINT_NAME
+        path = (
+            latest
+            if latest.is_file() or not (path / PREVIOUS_NAME).is_file()
+            else (path / PREVIOUS_NAME)
+        )
     if not path.is_file():
         raise ConfigError(
             f"no checkpoint at {str(path)!r}: the run folder has none (was a Checkpoint "

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from framework.build import build_simulation
-from framework.checkpoint import CHECKPOINT_NAME, read_checkpoint, restore
+from framework.checkpoint import read_checkpoint, restore
 from framework.config import RateControlConfig, SceneConfig, dump_scene, load_scene
 from framework.errors import ConfigError, RunInterrupted
 from framework.simulation import Simulation
@@ -98,7 +98,7 @@ def resume_run(directory: Path, progress: bool = True, walltime: float | None = 
     if not (directory / SCENE_FILE).is_file():
         raise ConfigError(f"{str(directory)!r} is not a loopdem run folder (no {SCENE_FILE})")
     scene = load_scene(directory / SCENE_FILE)
-    checkpoint = read_checkpoint(directory / CHECKPOINT_NAME)
+    checkpoint = read_checkpoint(directory)
     sim = build_simulation(scene, directory)
     _ensure_checkpoint(sim)
     restore(sim, checkpoint)
