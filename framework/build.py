@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from framework.box import LeesEdwardsBox
 from framework.config import (
     CoulombConfig,
     CriticalLoadConfig,
@@ -57,8 +56,7 @@ def initial_state(scene: SceneConfig) -> State:
         )
     n = len(packing.radii)
     try:
-        box = LeesEdwardsBox(packing.lx, packing.ly)
-        return State(packing.positions, np.zeros(n), packing.radii, box)
+        return State(packing.positions, np.zeros(n), packing.radii, packing.box())
     except ValueError as error:
         source = f"particles.file {str(p.file)!r}" if p.file is not None else "particles"
         raise ConfigError(f"{source}: {error}") from None

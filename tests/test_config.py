@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 
 import numpy as np
@@ -215,3 +216,14 @@ def test_cli_run_writes_outputs_and_refuses_overwrite(tmp_path, capsys):
     assert main(["run", str(scene), "--out", str(out), "--overwrite", "--strain", "0.005",
                  "--no-progress"]) == 0  # fmt: skip
     assert np.atleast_1d(np.genfromtxt(out / "rheology.csv", delimiter=",", names=True)).size == 1
+
+
+def test_cli_schema_and_progress_bar(tmp_path, capsys):
+    # the JSON schema names every top-level key; a run with the progress bar shows eta_r
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert {"particles", "control", "models", "run", "observers"} <= set(schema["properties"])
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(BASE))
+    assert main(["run", str(scene), "--out", str(tmp_path / "out")]) == 0
+    assert "eta_r=" in capsys.readouterr().err
