@@ -292,8 +292,19 @@ class SceneConfig(_Strict):
         return self
 
 
-def _format_errors(error: ValidationError, source: str) -> str:
-    lines = [f"{source}: {error.error_count()} problem(s) in the scene"]
+def format_validation_errors(error: ValidationError, source: str, what: str = "scene") -> str:
+    """One line per problem of a pydantic validation error: the dotted key, the message, the value.
+
+    Parameters
+    ----------
+    error : ValidationError
+        What pydantic raised.
+    source : str
+        The file (or label) validated, first on the first line.
+    what : str
+        What kind of file it is (``"scene"``, ``"sweep"``).
+    """
+    lines = [f"{source}: {error.error_count()} problem(s) in the {what}"]
     for item in error.errors():
         location = ".".join(str(p) for p in item["loc"]) or "(top level)"
         value = item.get("input")
@@ -309,7 +320,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneConfig:
     try:
         return SceneConfig.model_validate(data)
     except ValidationError as error:
-        raise ConfigError(_format_errors(error, source)) from None
+        raise ConfigError(format_validation_errors(error, source)) from None
 
 
 def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> SceneConfig:

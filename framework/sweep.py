@@ -86,7 +86,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from framework.config import SceneConfig, dump_scene, parse_scene
+from framework.config import SceneConfig, dump_scene, format_validation_errors, parse_scene
 from framework.errors import ConfigError
 from framework.observer import Observer
 from framework.snapshot import Snapshot
@@ -517,16 +517,6 @@ def set_key(data: Any, key: str, value: Any) -> None:
 
 
 # --- loading and expansion --------------------------------------------------------------
-def _format_errors(error: ValidationError, source: str) -> str:
-    lines = [f"{source}: {error.error_count()} problem(s) in the sweep"]
-    for item in error.errors():
-        location = ".".join(str(p) for p in item["loc"]) or "(top level)"
-        value = item.get("input")
-        shown = "" if isinstance(value, dict | list) else f" (got {value!r})"
-        lines.append(f"  - {location}: {item['msg']}{shown}")
-    return "\n".join(lines)
-
-
 def parse_sweep(data: Any, source: str = "sweep", folder: str | Path | None = None) -> SweepConfig:
     """Validate a sweep given as a mapping.
 
@@ -554,7 +544,7 @@ def parse_sweep(data: Any, source: str = "sweep", folder: str | Path | None = No
     try:
         sweep = SweepConfig.model_validate(data)
     except ValidationError as error:
-        raise ConfigError(_format_errors(error, source)) from None
+        raise ConfigError(format_validation_errors(error, source, "sweep")) from None
     if sweep.base is not None and folder is not None and not sweep.base.is_absolute():
         sweep = sweep.model_copy(update={"base": (Path(folder) / sweep.base).resolve()})
     return sweep
