@@ -80,6 +80,11 @@ def test_lfdem_first_hundredths_of_strain():
     np.testing.assert_array_equal(ours["Z"], reference[:, 17])
     np.testing.assert_array_equal(ours["Z_mu"], reference[:, 18])
     assert ours["Z"][-1] > 0
+    # the same step rule: LF_DEM's steps per output interval are (time span) / (mean dt)
+    # of its rows (21, 25, 30, 36, 41: 153 steps to strain 0.05), loopdem's its step count
+    rows = np.loadtxt(LFDEM_DATA)[:6]
+    lfdem_steps = np.rint(np.diff(rows[:, 0]) / rows[1:, 22])
+    np.testing.assert_array_equal(np.diff(np.concatenate([[0], ours["step"]])), lfdem_steps)
 
 
 def test_default_rotation_stresslet_changes_the_viscosity_slightly():
