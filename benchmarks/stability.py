@@ -72,6 +72,8 @@ from framework.units import STRESS_TO_SIGMA0
 STRESS = 5.0
 KN_LADDER = [500.0, 1000.0, 2000.0, 5000.0, 1e4, 2e4]
 DT_LADDER = [5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 1e-2]
+#: the contact-only scene's limits are shorter (drag alone resists the contact modes)
+CONTACT_DT_LADDER = [2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2]
 DISP_LADDER = [1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2]
 #: drift thresholds (see the module docstring)
 ENERGY_RATIO = 1.3
@@ -294,7 +296,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=150)
     parser.add_argument("--kn", type=float, nargs="+", default=KN_LADDER)
-    parser.add_argument("--dt", type=float, nargs="+", default=DT_LADDER)
+    parser.add_argument(
+        "--dt", type=float, nargs="+", default=None, help="fixed-dt ladder (default: one per scene)"
+    )
     parser.add_argument("--disp", type=float, nargs="+", default=DISP_LADDER)
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--preshear", type=float, default=0.2)
@@ -307,6 +311,8 @@ def main() -> None:
     )
     args = parser.parse_args()
     SCENE["name"] = args.scene
+    if args.dt is None:
+        args.dt = DT_LADDER if args.scene == "seed" else CONTACT_DT_LADDER
     started = time.perf_counter()
     print(machine_note())
     runs = []

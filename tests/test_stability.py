@@ -104,10 +104,10 @@ def test_the_same_scene_with_the_adaptive_step_runs_cleanly(packing):
 def test_the_detector_catches_every_blow_up_of_a_small_map(packing):
     # (kn, dt) map with Euler and PC around the analytic limit: every run either stops
     # with a loopdem error or ends finite with its overlap below the limit (never a
-    # silent NaN run), and the limit itself holds within 25 %. Rate control: without
-    # lubrication the viscous response per unit rate is the solvent's alone, so under
-    # stress control the shear rate answers the contact stress with a time scale of
-    # its own, which can be shorter than the contact's (see docs/accuracy-and-speed.md)
+    # silent NaN run), and the limit itself holds within 25 %. Rate control: from this
+    # squeezed start (contact stress far above sigma~ = 5, and only the solvent's
+    # viscosity to resist the shear rate) stress control starts with a large transient
+    # rate that, for the softer kn = 1000, overlaps beyond the limit even at 0.8 x 2 tau
     for integrator in (Euler(), PredictorCorrector()):
         for kn in (2000.0, 4000.0):
             for factor in (0.5, 0.8, 1.25, 4.0):
