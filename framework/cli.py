@@ -162,8 +162,15 @@ def command_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         progress_interval=args.progress_interval,
+        point_walltime=_point_walltime(args.point_walltime),
     )
     return EXIT_NUMERICAL if result.failed else 0
+
+
+def _point_walltime(text: str | None) -> float | None:
+    from framework.runner import parse_walltime
+
+    return None if text is None else parse_walltime(text)
 
 
 def command_figures(args: argparse.Namespace) -> int:
@@ -223,6 +230,12 @@ def make_parser() -> argparse.ArgumentParser:
         default=30.0,
         metavar="S",
         help="seconds between progress blocks (default 30)",
+    )
+    sweep.add_argument(
+        "--point-walltime",
+        metavar="HH:MM:SS",
+        help="wall-clock limit per point; a point that reaches it is averaged over the strain "
+        "it reached and marked truncated",
     )
     sweep.set_defaults(func=command_sweep)
     figures = sub.add_parser("figures", help="draw the seed's figures from sweep results")

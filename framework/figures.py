@@ -428,6 +428,7 @@ def _curves(
     err: np.ndarray,
     x: np.ndarray | None = None,
     legend: bool = True,
+    legend_at: str = "best",
 ) -> None:
     family = data.family(kind)
     x = data.column("sigma") if x is None else x
@@ -444,7 +445,7 @@ def _curves(
             label=label,
         )
     if legend and family:
-        ax.legend(fontsize=7, frameon=False)
+        ax.legend(fontsize=7, frameon=False, loc=legend_at)
 
 
 def _plain_log_ticks(ax: Any) -> None:
@@ -493,10 +494,10 @@ def figure_flow_curves(data: SweepData, kind: str, path: Path) -> Path | None:
         return None
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2))
     eta, eta_err = data.column("eta_steady_mean"), data.column("eta_steady_err")
-    _curves(left, data, kind, eta, eta_err)
+    _curves(left, data, kind, eta, eta_err, legend_at="lower right")
     _stress_axis(left, r"$\eta_r = \tilde\sigma / \langle\dot{\tilde\gamma}\rangle$", log_y=True)
     left.set_title(f"(a) {_title(data, kind)}, {_sizes(data)}", fontsize=9)
-    inset = left.inset_axes((0.58, 0.1, 0.38, 0.36))
+    inset = left.inset_axes((0.1, 0.58, 0.36, 0.36))  # upper left: low stress, high eta
     rate = data.column("shear_rate_steady")
     _curves(inset, data, kind, eta, eta_err, x=rate, legend=False)
     inset.set_xscale("log")
@@ -542,7 +543,7 @@ def figure_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Pa
     eta, eta_err = data.column("eta_steady_mean"), data.column("eta_steady_err")
     n3, n3_err, unit = data.count("n_3")
     z_mu, z_err = data.column("Z_mu_mean"), data.column("Z_mu_err")
-    inset = right.inset_axes((0.12, 0.55, 0.38, 0.38))
+    inset = right.inset_axes((0.1, 0.6, 0.34, 0.34))
     groups = _all_groups(data)
     for (label, rows, marker), colour in zip(groups, _colours(len(groups)), strict=True):
         style = {"marker": marker, "ms": 4, "ls": "none", "color": colour, "capsize": 1.5}

@@ -87,7 +87,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from framework.config import SceneConfig, dump_scene, format_validation_errors, parse_scene
-from framework.errors import ConfigError
+from framework.errors import ConfigError, RunInterrupted
 from framework.observer import Observer
 from framework.snapshot import Snapshot
 from framework.statistics import strain_average
@@ -771,6 +771,9 @@ class PointTask:
         Varied and derived values (table columns).
     topic : str or None
         Dask event topic for progress messages (None: no messages).
+    walltime : float or None
+        Wall-clock limit of the run [s]; a point that reaches it stops there and
+        is averaged over the strain it reached (``truncated`` in its row).
     """
 
     point_id: str
@@ -781,6 +784,7 @@ class PointTask:
     blocks: int
     values: dict[str, Any] = field(default_factory=dict)
     topic: str | None = None
+    walltime: float | None = None
 
 
 class _ProgressReporter(Observer):
@@ -964,15 +968,23 @@ def run_point(task: PointTask) -> dict[str, Any]:
             restore(sim, checkpoint)
             strain = (scene.run.strain or 0.0) - sim.state.strain
             report({"event": "progress", "strain": sim.state.strain, "eta_r": float("nan")})
+        truncated = False
         if strain is None or strain > 1e-9 * max(1.0, total):
-            sim.run(strain=strain)
+            try:
+                sim.run(strain=strain, walltime=task.walltime)
+            except RunInterrupted as stop:
+                if stop.signal_number is not None or task.walltime is None:
+                    raise
+                truncated = True
         series = _series(sim)
         np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
         np.savez_compressed(folder / "snapshot.npz", **_final_snapshot(sim, scene))  # type: ignore[arg-type]
         row = point_row(
             series, scene, task.transient, task.blocks, values=task.values, point_id=task.point_id
         )
-        row.update(steps=sim.state.step, wall_s=time.perf_counter() - started)
+        row.update(
+            steps=sim.state.step, wall_s=time.perf_counter() - started, truncated=int(truncated)
+        )
         _write_json(folder / "summary.json", row)
         _write_json(
             folder / DONE_FILE,
@@ -982,6 +994,8 @@ def run_point(task: PointTask) -> dict[str, Any]:
                 "steps": sim.state.step,
                 "strain": sim.state.strain,
                 "resumed_from_strain": None if checkpoint is None else checkpoint.strain,
+                "truncated": truncated,
+                "walltime": task.walltime,
                 "wall_s": row["wall_s"],
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             },
@@ -1303,7 +1317,8 @@ class SweepResult:
     wall_s: float = 0.0
 
 
-def _is_done(folder: Path, point: SweepPoint) -> bool:
+def _is_done(folder: Path, point: SweepPoint, walltime: float | None = None) -> bool:
+    """Finished: a marker of this scene (a truncated point only under the same or a lower cap)."""
     marker = folder / DONE_FILE
     if not (marker.is_file() and (folder / "series.npz").is_file()):
         return False
@@ -1311,7 +1326,12 @@ def _is_done(folder: Path, point: SweepPoint) -> bool:
         recorded = json.loads(marker.read_text())
     except (OSError, ValueError):
         return False
-    return bool(recorded.get("scene_hash") == scene_hash(point.scene))
+    if recorded.get("scene_hash") != scene_hash(point.scene):
+        return False
+    if recorded.get("truncated"):
+        cap = recorded.get("walltime") or 0.0
+        return walltime is not None and walltime <= cap
+    return True
 
 
 def _stored_row(folder: Path, point: SweepPoint, analysis: AnalysisConfig) -> dict[str, Any]:
@@ -1326,7 +1346,11 @@ def _stored_row(folder: Path, point: SweepPoint, analysis: AnalysisConfig) -> di
         point_id=point.id,
     )
     marker = json.loads((folder / DONE_FILE).read_text())
-    row.update(steps=marker.get("steps"), wall_s=marker.get("wall_s"))
+    row.update(
+        steps=marker.get("steps"),
+        wall_s=marker.get("wall_s"),
+        truncated=int(bool(marker.get("truncated"))),
+    )
     return row
 
 
@@ -1372,8 +1396,11 @@ class _Progress:
         wall = _duration(float(outcome.get("wall_s") or 0.0))
         if outcome["status"] == "completed":
             row = outcome["row"]
+            cut = (
+                f" truncated at strain {row['strain_reached']:.3g}," if row.get("truncated") else ""
+            )
             self.write(
-                f"{count} done    {self.labels[point.id]}: eta_r {row['eta_steady_mean']:.4g} "
+                f"{count} done    {self.labels[point.id]}:{cut} eta_r {row['eta_steady_mean']:.4g} "
                 f"± {row['eta_steady_err']:.2g}, Z_mu {row['Z_mu_mean']:.3g}, "
                 f"n_3 {row.get('n_3_mean', float('nan')):.3g} ({wall})"
             )
@@ -1457,6 +1484,7 @@ def run_sweep(
     progress: bool = True,
     progress_interval: float = 30.0,
     stream: IO[str] | None = None,
+    point_walltime: float | None = None,
 ) -> SweepResult:
     """Run every point of a sweep that is not finished yet, then write the results table.
 
@@ -1480,6 +1508,10 @@ def run_sweep(
         Seconds between status blocks.
     stream : file, optional
         Where progress goes (default ``sys.stdout``).
+    point_walltime : float, optional
+        Wall-clock limit of each point [s]. A point that reaches it stops, is
+        averaged over the strain it reached and marked ``truncated`` in the
+        table; a later run with a higher limit (or none) runs it again.
 
     Returns
     -------
@@ -1505,7 +1537,7 @@ def run_sweep(
         point_folder = out / "points" / point.id
         point_folder.mkdir(exist_ok=True)
         (point_folder / "scene.yaml").write_text(dump_scene(point.scene))
-        if _is_done(point_folder, point):
+        if _is_done(point_folder, point, point_walltime):
             rows[point.id] = _stored_row(point_folder, point, sweep.analysis)
             result.skipped.append(point.id)
         else:
@@ -1534,6 +1566,7 @@ def run_sweep(
             rows,
             result,
             partial_table,
+            point_walltime,
         )
     result.rows = [rows[p.id] for p in points if p.id in rows]
     result.table, _ = write_table(result.rows, out)
@@ -1561,6 +1594,7 @@ def _run_pending(
     rows: dict[str, dict[str, Any]],
     result: SweepResult,
     on_row: Callable[[], None],
+    walltime: float | None,
 ) -> None:
     from distributed import wait
 
@@ -1581,6 +1615,7 @@ def _run_pending(
                 blocks=sweep.analysis.blocks,
                 values={**point.values, **point.derived},
                 topic=topic if stream is not None else None,
+                walltime=walltime,
             )
             future = dask_client.submit(
                 run_point, task, key=f"loopdem-{point.id}-{time.time_ns()}", pure=False

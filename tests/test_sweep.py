@@ -182,7 +182,7 @@ def test_sweep_files_shipped_with_the_project_expand():
             contact = point.scene.models[2]
             stress = point.scene.control.stress
             assert contact.kn == max(1e3, 100 * stress) and contact.kt == contact.kn / 2
-    assert sizes == {"seed_mu": 60, "seed_mu-small": 40, "seed_phi": 48, "seed_phi-small": 32}
+    assert sizes == {"seed_mu": 60, "seed_mu-small": 32, "seed_phi": 48, "seed_phi-small": 32}
 
 
 # --- averages ---------------------------------------------------------------------------
@@ -401,3 +401,24 @@ def test_points_write_the_logs_of_their_scene(tmp_path, client):
         log = read_run(out / "points" / point_id / "run.mcap")
         assert log.complete and log.n_samples == 2
         assert log.header.scene.name == point_id
+
+
+def test_point_walltime_truncates_and_averages_what_was_reached(tmp_path, client):
+    """A point stopped by its wall-clock limit keeps its samples and says so."""
+    sweep = tiny_sweep(
+        grid={"control.stress": [30.0]},
+        set={"run.strain": 5.0},  # far more than 1.5 s of work
+        analysis={"transient": 0.0, "blocks": 2},
+    )
+    out = tmp_path / "sweep"
+    result = run_sweep(sweep, out, client=client, progress=False, point_walltime=1.5)
+    assert len(result.completed) == 1 and not result.failed
+    row = result.rows[0]
+    assert row["truncated"] == 1 and 0 < row["strain_reached"] < 5.0
+    assert row["samples"] >= 1 and np.isfinite(row["eta_r_mean"])
+    marker = json.loads((out / "points" / result.completed[0] / "done.json").read_text())
+    assert marker["truncated"] and marker["walltime"] == 1.5
+    # the same limit: finished; no limit would run it again (not run here: it is long)
+    again = run_sweep(sweep, out, client=client, progress=False, point_walltime=1.5)
+    assert again.skipped == result.completed
+    assert read_table(out)["truncated"][0] == 1
