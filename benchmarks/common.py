@@ -181,3 +181,27 @@ def relaxation_times(kn: float, kt: float, dashpot_time: float = 1e-3) -> tuple[
     tau_n = (1.0 + 2.0 * beta_n) / (2.0 * kn)
     tau_t = 1.0 / (0.70 * kt) if kt > 0 else float("inf")
     return tau_n, tau_t
+
+
+def strain_averaged_viscosity(
+    columns: dict[str, np.ndarray], stress: float | None, start: float = 0.0, blocks: int = 8
+):
+    """Strain average of eta_r over the samples after strain ``start``, with its block error.
+
+    Under stress control (``stress`` = sigma~) the average over each sampling
+    interval is exact: ``(1/dgamma) int eta_r dgamma = sigma~ dt / dgamma``
+    (since ``dt = dgamma / gd``), so the values averaged are ``sigma~ dt /
+    dgamma`` of consecutive samples; their mean is the mean-rate viscosity
+    ``sigma~ / <gd>_t`` of PHYSICS.md §9, and it stays meaningful when gd~
+    passes through zero. Under rate control (``stress=None``) the instantaneous
+    ``eta_r`` samples are averaged.
+    """
+    from framework.statistics import block_average
+
+    strain = np.asarray(columns["strain"], dtype=float)
+    kept = strain > start
+    if stress is None:
+        return block_average(np.asarray(columns["eta_r"])[kept], blocks)
+    time = np.asarray(columns["time"], dtype=float)[kept]
+    strain = strain[kept]
+    return block_average(stress * np.diff(time) / np.diff(strain), blocks)

@@ -41,7 +41,8 @@ hydrodynamic interaction the viscous stress per unit rate is the solvent's
 alone, so under stress control the shear rate follows the contact stress with
 a relaxation time of its own; comparing its stress and rate maps shows it.
 
-Run: ``python -m benchmarks.stability`` (about 10 minutes on 2 shared cores);
+Run: ``python -m benchmarks.stability`` (31 minutes of wall time on the 2 shared
+cores at load 6-9, about 10 on an idle machine; ``--scene contact`` 3 minutes);
 bigger: ``--n 500 --steps 2000``.
 """
 
