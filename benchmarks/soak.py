@@ -4,9 +4,16 @@ Runs ``--steps`` steps (default 1e5) of a 100-particle frictional scene with
 lubrication, the Rheology, Loops, MCAP, rerun and Checkpoint observers (sampling
 every 0.01 strain), and prints the resident memory every tenth of the run. The
 memory should level off once the loggers' buffers are full: growth beyond that
-is a leak. Writes ``docs/figures/soak.csv``.
+is a leak. Prints the growth per sample and per step between the second and the
+last reading (the first tenth is warm-up: compilation, allocator pools). Writes
+``docs/figures/soak.csv``.
 
-Run: ``python -m benchmarks.soak [--steps 100000]``.
+``--only NAME`` keeps the Rheology observer and one other (``loops``, ``mcap``,
+``rerun``, ``checkpoint``; ``none`` for Rheology alone), drops lubrication for
+cheaper steps and samples every ``--every`` strain, to attribute the growth to
+one observer (each observer keeps per-sample records or indexes by design).
+
+Run: ``python -m benchmarks.soak [--steps 100000] [--only rerun --every 3e-4]``.
 """
 
 from __future__ import annotations
@@ -57,10 +64,18 @@ def resident_mib() -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--only", choices=["none", "loops", "mcap", "rerun", "checkpoint"])
+    parser.add_argument("--every", type=float, default=0.002, help="sampling with --only")
     args = parser.parse_args()
+    scene = dict(SCENE)
+    if args.only is not None:
+        scene["models"] = [m for m in SCENE["models"] if m["type"] != "lubrication"]
+        scene["observers"] = [{"type": "rheology", "every": args.every}] + (
+            [] if args.only == "none" else [{"type": args.only, "every": args.every}]
+        )
     rows = []
     with tempfile.TemporaryDirectory() as folder:
-        sim = build_simulation(parse_scene(SCENE), folder)
+        sim = build_simulation(parse_scene(scene), folder)
         chunk = max(1, args.steps // 10)
         started = time.perf_counter()
         for k in range(10):
@@ -70,6 +85,12 @@ def main() -> None:
             wall = time.perf_counter() - started
             rows.append([(k + 1) * chunk, sim.state.strain, samples, resident_mib(), wall])
     print_table(["steps", "strain", "samples", "RSS MiB", "wall s"], rows)
+    (steps0, _, samples0, rss0, _), (steps1, _, samples1, rss1, _) = rows[1], rows[-1]
+    growth = 2**20 * (rss1 - rss0)
+    print(f"growth after warm-up: {growth / 2**10 / max(samples1 - samples0, 1):.1f} KiB per "
+          f"sample, {growth / (steps1 - steps0):.1f} B per step")  # fmt: skip
+    if args.only is not None:
+        return
     FIGURES.mkdir(parents=True, exist_ok=True)
     with open(FIGURES / "soak.csv", "w", newline="") as handle:
         csv.writer(handle).writerows([["steps", "strain", "samples", "rss_mib", "wall_s"], *rows])
