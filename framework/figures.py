@@ -217,9 +217,9 @@ class DivergenceFit:
         chi^2 per degree of freedom with the errors used (covariance scaled by it
         when above 1).
     converged : bool
-        The optimiser met its tolerance; False when it ran out of evaluations,
-        which happens when the data prefer no finite divergence (x_J and alpha
-        growing together towards an exponential).
+        The optimiser met its tolerance and the exponent stayed below
+        :data:`ALPHA_MAX`; False when the data prefer no finite divergence (x_J
+        and alpha growing together towards an exponential).
     """
 
     x_j: float
@@ -240,8 +240,18 @@ class DivergenceFit:
             return np.where(gap > 0, 10**self.log10_a * gap ** (-self.alpha), np.nan)
 
 
+#: Largest exponent the fit may reach; a fit that ends there has no finite divergence.
+ALPHA_MAX = 50.0
+#: The seed's exponent of eta_r ~ (n3J - n3)^-alpha, fitted again with it fixed.
+SEED_ALPHA = 2.0
+
+
 def fit_divergence(
-    x: np.ndarray, eta: np.ndarray, eta_err: np.ndarray | None = None, floor_dex: float = 0.02
+    x: np.ndarray,
+    eta: np.ndarray,
+    eta_err: np.ndarray | None = None,
+    floor_dex: float = 0.02,
+    alpha: float | None = None,
 ) -> DivergenceFit | None:
     """Least-squares fit of ``log10 eta_r = log10 A - alpha log10(x_J - x)``.
 
@@ -256,11 +266,15 @@ def fit_divergence(
         ``1 / (err / (eta ln 10))^2 + floor_dex^2)``.
     floor_dex : float
         Error floor in decades, so that a few very precise points do not decide the fit.
+    alpha : float, optional
+        Fix the exponent (e.g. the seed's 2) and fit only A and x_J; its error is
+        then 0.
 
     Returns
     -------
     DivergenceFit or None
-        None with fewer than 4 usable points or when the fit fails.
+        None with fewer than 4 usable points (3 with a fixed exponent) or when the
+        fit fails.
     """
     from scipy.optimize import least_squares
 
@@ -268,7 +282,8 @@ def fit_divergence(
     error = np.full_like(x, np.nan) if eta_err is None else np.asarray(eta_err, dtype=float)
     good = np.isfinite(x) & np.isfinite(eta) & (eta > 0)
     x, y = x[good], np.log10(eta[good])
-    if len(x) < 4:
+    free = alpha is None
+    if len(x) < (4 if free else 3):
         return None
     sigma_dex = np.where(np.isfinite(error[good]), error[good] / (eta[good] * math.log(10)), 0.0)
     sigma = np.sqrt(sigma_dex**2 + floor_dex**2)
@@ -277,18 +292,21 @@ def fit_divergence(
 
     def residual(p: np.ndarray) -> np.ndarray:
         gap = np.maximum(p[1] - x, 1e-12 * span)
-        return (p[0] - p[2] * np.log10(gap) - y) / sigma
+        exponent = p[2] if free else alpha
+        return (p[0] - exponent * np.log10(gap) - y) / sigma
 
     best = None
+    alpha0 = 2.0 if alpha is None else float(alpha)
+    low = [-np.inf, x_max + 1e-6 * span] + ([1e-3] if free else [])
+    high = [np.inf, np.inf] + ([ALPHA_MAX] if free else [])
     for start in (0.1, 0.5, 2.0):
         gap0 = np.maximum(x_max + start * span - x, 1e-12)
-        alpha0 = 2.0
         a0 = float(np.mean(y + alpha0 * np.log10(gap0)))
         try:
             solution = least_squares(
                 residual,
-                [a0, x_max + start * span, alpha0],
-                bounds=([-np.inf, x_max + 1e-6 * span, 1e-3], [np.inf, np.inf, 50.0]),
+                [a0, x_max + start * span] + ([alpha0] if free else []),
+                bounds=(low, high),
                 max_nfev=400,
                 x_scale="jac",
             )
@@ -298,25 +316,27 @@ def fit_divergence(
             best = solution
     if best is None:
         return None
-    dof = max(len(x) - 3, 1)
+    parameters = len(best.x)
+    dof = max(len(x) - parameters, 1)
     chi2 = float(2 * best.cost / dof)
     try:
         covariance = np.linalg.inv(best.jac.T @ best.jac) * max(chi2, 1.0)
         errors = np.sqrt(np.clip(np.diag(covariance), 0, None))
     except np.linalg.LinAlgError:
-        errors = np.full(3, np.nan)
-    log_a, x_j, alpha = (float(v) for v in best.x)
-    predicted = log_a - alpha * np.log10(np.maximum(x_j - x, 1e-12 * span))
+        errors = np.full(parameters, np.nan)
+    log_a, x_j = float(best.x[0]), float(best.x[1])
+    exponent = float(best.x[2]) if free else alpha0
+    predicted = log_a - exponent * np.log10(np.maximum(x_j - x, 1e-12 * span))
     return DivergenceFit(
         x_j=x_j,
         x_j_err=float(errors[1]),
-        alpha=alpha,
-        alpha_err=float(errors[2]),
+        alpha=exponent,
+        alpha_err=float(errors[2]) if free else 0.0,
         log10_a=log_a,
         rms_dex=float(np.sqrt(np.mean((predicted - y) ** 2))),
         points=len(x),
         reduced_chi2=chi2,
-        converged=bool(best.success),
+        converged=bool(best.success) and (not free or exponent < 0.999 * ALPHA_MAX),
     )
 
 
@@ -388,6 +408,17 @@ def collapse_measures(data: SweepData, fit_fraction: float = 0.05) -> dict[str, 
             "neighbour_scatter_fitted_dex": neighbour_scatter(x[fitted], eta[fitted]),
             "neighbour_scatter_all_dex": neighbour_scatter(x, eta),
         }
+        if name == "n_3":
+            seed = fit_divergence(x[fitted], eta[fitted], eta_err[fitted], alpha=SEED_ALPHA)
+            if seed is not None:
+                entry["alpha_fixed"] = {
+                    "alpha": seed.alpha,
+                    "x_j": seed.x_j,
+                    "x_j_err": seed.x_j_err,
+                    "log10_a": seed.log10_a,
+                    "rms_dex": seed.rms_dex,
+                    "reduced_chi2": seed.reduced_chi2,
+                }
         if fit is not None:
             entry.update(
                 x_j=fit.x_j,
@@ -567,7 +598,21 @@ def figure_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Pa
                 "k-",
                 lw=1.2,
                 label=rf"fit: $x_J$ = {entry['x_j']:.3g} ± {entry['x_j_err']:.2g}, "
-                rf"$\alpha$ = {entry['alpha']:.2g} ± {entry['alpha_err']:.2g}",
+                rf"$\alpha$ = {entry['alpha']:.2g} ± {entry['alpha_err']:.2g}"
+                + ("" if entry["converged"] else " (no finite divergence)"),
+            )
+        seed = entry.get("alpha_fixed")
+        if seed is not None:
+            low, high = entry.get("x_min", np.nanmin(n3)), entry.get("x_max", np.nanmax(n3))
+            end = min(seed["x_j"] - 1e-3 * (high - low), high + 0.15 * (high - low))
+            grid = np.linspace(low, end, 200)
+            ax.plot(
+                grid,
+                10 ** seed["log10_a"] * (seed["x_j"] - grid) ** (-seed["alpha"]),
+                "k--",
+                lw=1,
+                label=rf"$\alpha$ = {seed['alpha']:g} fixed: $x_J$ = {seed['x_j']:.3g} "
+                rf"± {seed['x_j_err']:.2g}",
             )
         ax.set_yscale("log")
         finite = eta[np.isfinite(eta) & (eta > 0)]

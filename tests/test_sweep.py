@@ -23,7 +23,7 @@ from framework.build import build_simulation
 from framework.cli import main
 from framework.config import load_scene
 from framework.errors import ConfigError
-from framework.figures import figure_snapshots, load_results
+from framework.figures import ALPHA_MAX, figure_snapshots, fit_divergence, load_results
 from framework.sweep import (
     evaluate_expression,
     expand,
@@ -422,3 +422,33 @@ def test_point_walltime_truncates_and_averages_what_was_reached(tmp_path, client
     again = run_sweep(sweep, out, client=client, progress=False, point_walltime=1.5)
     assert again.skipped == result.completed
     assert read_table(out)["truncated"][0] == 1
+
+
+# --- the divergence fit of Fig. 9 ------------------------------------------------------------
+def synthetic_divergence(alpha, x_j=150.0, noise_dex=0.02, seed=0):
+    """eta = 3 (x_J - x)^-alpha at 12 points below x_J, with log-normal noise of noise_dex."""
+    rng = np.random.default_rng(seed)
+    x = np.linspace(20.0, 135.0, 12)
+    eta = 3.0 * (x_j - x) ** (-alpha) * 10 ** (noise_dex * rng.standard_normal(x.size))
+    return x, eta * 1e4, np.full(x.size, 1e-9)
+
+
+def test_divergence_fit_recovers_the_exponent_and_the_divergence():
+    x, eta, err = synthetic_divergence(alpha=2.0)
+    fit = fit_divergence(x, eta, err)
+    assert fit is not None and fit.converged
+    # the generating values lie within 3 standard errors (errors from the 0.02-dex noise)
+    assert abs(fit.alpha - 2.0) < 3 * fit.alpha_err and fit.alpha_err < 0.5
+    assert abs(fit.x_j - 150.0) < 3 * fit.x_j_err and fit.x_j_err < 10.0
+    assert fit.rms_dex < 0.03
+    fixed = fit_divergence(x, eta, err, alpha=2.0)
+    assert fixed is not None and fixed.alpha == 2.0 and fixed.alpha_err == 0.0
+    assert abs(fixed.x_j - 150.0) < 3 * fixed.x_j_err and fixed.x_j_err < fit.x_j_err
+
+
+def test_divergence_fit_flags_data_without_a_finite_divergence():
+    """An exponential has no x_J: the fit runs to the exponent bound and says so."""
+    x = np.linspace(0.0, 6.0, 12)
+    fit = fit_divergence(x, 50.0 * np.exp(0.8 * x))
+    assert fit is not None and not fit.converged
+    assert fit.alpha > 0.99 * ALPHA_MAX
