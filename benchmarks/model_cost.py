@@ -23,15 +23,18 @@ counted by wrapping it here: the engine has no counter of its own for it).
 Prints the table and the split of a step by section, writes
 ``docs/figures/model_cost.csv`` and ``docs/figures/model_cost.png``.
 
-Run: ``python -m benchmarks.model_cost`` (about 3 minutes on 2 shared cores);
+Run: ``python -m benchmarks.model_cost`` (about 3 minutes on 2 shared cores;
+``--plot-only`` redraws from the CSV);
 bigger: ``--n 2000 --steps 1000``.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -179,6 +182,23 @@ def plot(results: list[dict]) -> None:
     fig.savefig(FIGURES / "model_cost.png", dpi=110)
 
 
+def read_results(path: Path) -> list[dict]:
+    """The rows of a ``model_cost.csv`` in the form :func:`measure` returns."""
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    results = []
+    for row in rows:
+        result: dict = {"model": row["model"]}
+        result["tangential_state"] = row["tangential_state"] == "True"
+        for key in HEADERS[1:]:
+            if key != "tangential_state":
+                value = float(row[key])
+                result[key] = int(value) if value.is_integer() else value
+        result["split"] = {k: float(row[f"ms_{k}"]) for k in SECTIONS}
+        results.append(result)
+    return results
+
+
 HEADERS = ["model", "n", "steps", "ms_per_step", "cpu_ms_per_step", "steps_per_strain",
            "seconds_per_strain", "diagonal_solves", "sparse_assemblies", "factorizations",
            "pattern_builds", "symbolic_analyses", "neighbour_builds", "tangential_state",
@@ -191,7 +211,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--warmup", type=int, default=20)
     parser.add_argument("--preshear", type=float, default=0.2)
+    parser.add_argument("--plot-only", action="store_true", help="redraw from model_cost.csv")
     args = parser.parse_args()
+    if args.plot_only:
+        plot(read_results(FIGURES / "model_cost.csv"))
+        return
     print(machine_note())
     started = time.perf_counter()
     sim = Simulation(packed_state(args.n, 0.78), seed_models(kn=KN), StressControl(STRESS),

@@ -1,0 +1,146 @@
+"""The numbers of docs/reproduction.md, computed from the committed sweep tables.
+
+Run from the repository root::
+
+    python docs/figures/reproduction_numbers.py            # or: ... TABLE [TABLE ...]
+
+It reads ``docs/figures/seed_phi-small_results.csv`` and
+``docs/figures/seed_mu-small_results.csv`` (copies of the ``results.csv`` of the two
+``-small`` sweeps), prints one block per claim of the seed paper and writes
+``docs/figures/reproduction_numbers.json``. Viscosities are the steady ones,
+sigma~ / <gd~>_t; errors are block standard errors (framework.sweep).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from framework.figures import collapse_measures, load_results
+
+HERE = Path(__file__).parent
+TABLES = [HERE / "seed_phi-small_results.csv", HERE / "seed_mu-small_results.csv"]
+
+
+def curve(data, kind: str, value: float) -> np.ndarray:
+    """Row indices of one curve of a family, sorted by stress."""
+    for _, v, rows in data.family(kind):
+        if math.isclose(v, value):
+            return rows
+    return np.array([], dtype=int)
+
+
+def thickening(data, kind: str, value: float) -> dict:
+    """Largest d ln eta / d ln sigma between neighbouring stresses (>= 1: gd falls, DST)."""
+    rows = curve(data, kind, value)
+    sigma = data.column("sigma")[rows]
+    eta, err = data.column("eta_steady_mean")[rows], data.column("eta_steady_err")[rows]
+    slopes = np.diff(np.log(eta)) / np.diff(np.log(sigma))
+    slope_err = np.hypot(err[1:] / eta[1:], err[:-1] / eta[:-1]) / np.diff(np.log(sigma))
+    k = int(np.nanargmax(slopes))
+    rate = data.column("shear_rate_steady")[rows]
+    return {
+        "sigma": sigma.tolist(),
+        "eta": eta.round(2).tolist(),
+        "eta_err": err.round(2).tolist(),
+        "rate": rate.tolist(),
+        "max_slope": float(slopes[k]),
+        "max_slope_err": float(slope_err[k]),
+        "max_slope_between": [float(sigma[k]), float(sigma[k + 1])],
+        "rate_falls": bool(slopes[k] > 1),
+        "rate_falls_by_sigmas": float((slopes[k] - 1) / slope_err[k]),
+    }
+
+
+def at(data, kind: str, value: float, name: str, stresses) -> list:
+    """(sigma, mean, err) of a column along a curve at the given stresses."""
+    rows = curve(data, kind, value)
+    sigma = data.column("sigma")[rows]
+    mean, err = data.column(f"{name}_mean")[rows], data.column(f"{name}_err")[rows]
+    out = []
+    for target in stresses:
+        hit = np.flatnonzero(np.isclose(sigma, target))
+        if hit.size:
+            out.append([float(target), float(mean[hit[0]]), float(err[hit[0]])])
+    return out
+
+
+def peak(data, kind: str, value: float, name: str) -> list:
+    """Stress of the maximum of a column along a curve, and the maximum."""
+    rows = curve(data, kind, value)
+    mean = data.column(f"{name}_mean")[rows]
+    k = int(np.nanargmax(mean))
+    return [float(data.column("sigma")[rows][k]), float(mean[k])]
+
+
+def ratio(a: list, b: list) -> list:
+    """Ratio of two [sigma, mean, err] entries and its propagated error."""
+    value = a[1] / b[1]
+    error = value * math.hypot(a[2] / a[1], b[2] / b[1])
+    return [value, error]
+
+
+def main(tables: list[Path] | None = None, out: Path | None = None) -> dict:
+    """Print and return the numbers of every claim (and write them as JSON)."""
+    data = load_results(tables or TABLES)
+    sigma = data.column("sigma")
+    top = float(np.nanmax(sigma))
+    phis = [v for _, v, _ in data.family("phi")]
+    mus = [v for _, v, _ in data.family("mu")]
+    numbers: dict = {"top_stress": top, "n_particles": sorted(set(data.column("n_particles")))}
+    numbers["thickening_phi"] = {f"{p:g}": thickening(data, "phi", p) for p in phis}
+    numbers["thickening_mu"] = {f"{m:g}": thickening(data, "mu", m) for m in mus}
+    low = (0.1, 0.3, 1.0, 2.0)
+    numbers["Z_mu_low"] = {f"{p:g}": at(data, "phi", p, "Z_mu", low) for p in phis}
+    numbers["Z_mu_top_phi"] = {f"{p:g}": at(data, "phi", p, "Z_mu", [top]) for p in phis}
+    numbers["Z_mu_top_mu"] = {f"{m:g}": at(data, "mu", m, "Z_mu", [top]) for m in mus}
+    numbers["edge_peaks"] = {
+        f"{p:g}": {name: peak(data, "phi", p, name) for name in ("isolated", "connected")}
+        for p in phis
+    }
+    numbers["loops_low"] = {
+        f"{p:g}": {name: at(data, "phi", p, name, low) for name in ("n_3", "n_4")} for p in phis
+    }
+    n3 = {p: at(data, "phi", p, "n_3", [top])[0] for p in phis}
+    n4 = {p: at(data, "phi", p, "n_4", [top])[0] for p in phis}
+    # the densest packing with a value at the top stress (a point that jammed has none)
+    flowing = [p for p in phis if math.isfinite(n3[p][1]) and math.isfinite(n4[p][1])]
+    numbers["phi_growth_top"] = {
+        "n_3": {f"{p:g}": n3[p][1:] for p in phis},
+        "n_4": {f"{p:g}": n4[p][1:] for p in phis},
+        "compared": [flowing[0], flowing[-1]],
+        "n_3_ratio_last_first": ratio(n3[flowing[-1]], n3[flowing[0]]),
+        "n_4_ratio_last_first": ratio(n4[flowing[-1]], n4[flowing[0]]),
+    }
+    m3 = {m: at(data, "mu", m, "n_3", [top])[0] for m in mus}
+    m4 = {m: at(data, "mu", m, "n_4", [top])[0] for m in mus}
+    numbers["mu_growth_top"] = {
+        "n_3": {f"{m:g}": m3[m][1:] for m in mus},
+        "n_4": {f"{m:g}": m4[m][1:] for m in mus},
+        "n_3_ratio_last_first": ratio(m3[mus[-1]], m3[mus[0]]),
+        "n_4_ratio_last_first": ratio(m4[mus[-1]], m4[mus[0]]),
+    }
+    numbers["collapse"] = collapse_measures(data)
+    numbers["low_stress_eta_by_mu"] = {
+        f"{m:g}": at(data, "mu", m, "eta_steady", [0.1]) for m in mus
+    }
+    numbers["stationarity"] = {
+        "max_abs_eta_r_drift": float(np.nanmax(np.abs(data.column("eta_r_drift")))),
+        "points_with_abs_drift_over_2": int(np.sum(np.abs(data.column("eta_r_drift")) > 2)),
+        "max_overlap": float(np.nanmax(data.column("max_overlap_max"))),
+        "points": len(data),
+    }
+    text = json.dumps(numbers, indent=1, default=float)
+    (out or HERE / "reproduction_numbers.json").write_text(text + "\n")
+    print(text)
+    return numbers
+
+
+if __name__ == "__main__":
+    import sys
+
+    arguments = [Path(a) for a in sys.argv[1:]]
+    main(arguments or None, Path("reproduction_numbers.json") if arguments else None)
