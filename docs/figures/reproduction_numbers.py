@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from framework.figures import collapse_measures, load_results
+from framework.figures import SweepData, collapse_measures, load_results
 
 HERE = Path(__file__).parent
 TABLES = [HERE / "seed_phi-small_results.csv", HERE / "seed_mu-small_results.csv"]
@@ -76,6 +76,27 @@ def peak(data, kind: str, value: float, name: str) -> list:
     return [float(data.column("sigma")[rows][k]), float(mean[k])]
 
 
+def highest_common(data, mu_low: float, mu_high: float) -> float:
+    """Highest stress at which both frictions have a finite n_3."""
+    values = []
+    for mu in (mu_low, mu_high):
+        rows = curve(data, "mu", mu)
+        finite = np.isfinite(data.column("n_3_mean")[rows])
+        values.append(set(data.column("sigma")[rows][finite].tolist()))
+    return max(values[0] & values[1])
+
+
+def subset(data: SweepData, keep: np.ndarray) -> SweepData:
+    """The points where ``keep`` is true."""
+    return SweepData(
+        columns={name: values[keep] for name, values in data.columns.items()},
+        folders=[f for f, k in zip(data.folders, keep, strict=True) if k],
+        phi_ref=data.phi_ref,
+        mu_ref=data.mu_ref,
+        per_particle=data.per_particle,
+    )
+
+
 def ratio(a: list, b: list) -> list:
     """Ratio of two [sigma, mean, err] entries and its propagated error."""
     value = a[1] / b[1]
@@ -115,15 +136,21 @@ def main(tables: list[Path] | None = None, out: Path | None = None) -> dict:
         "n_3_ratio_last_first": ratio(n3[flowing[-1]], n3[flowing[0]]),
         "n_4_ratio_last_first": ratio(n4[flowing[-1]], n4[flowing[0]]),
     }
-    m3 = {m: at(data, "mu", m, "n_3", [top])[0] for m in mus}
-    m4 = {m: at(data, "mu", m, "n_4", [top])[0] for m in mus}
-    numbers["mu_growth_top"] = {
-        "n_3": {f"{m:g}": m3[m][1:] for m in mus},
-        "n_4": {f"{m:g}": m4[m][1:] for m in mus},
-        "n_3_ratio_last_first": ratio(m3[mus[-1]], m3[mus[0]]),
-        "n_4_ratio_last_first": ratio(m4[mus[-1]], m4[mus[0]]),
-    }
+    # the seed compares mu = 0.1 and 10 at the top stress; a state that did not flow long
+    # enough there has no value, so also at the highest stress where both have one
+    for label, stress in (("top", top), ("both", highest_common(data, mus[0], mus[-1]))):
+        m3 = {m: at(data, "mu", m, "n_3", [stress])[0] for m in mus}
+        m4 = {m: at(data, "mu", m, "n_4", [stress])[0] for m in mus}
+        numbers[f"mu_growth_{label}"] = {
+            "stress": stress,
+            "n_3": {f"{m:g}": m3[m][1:] for m in mus},
+            "n_4": {f"{m:g}": m4[m][1:] for m in mus},
+            "n_3_ratio_last_first": ratio(m3[mus[-1]], m3[mus[0]]),
+            "n_4_ratio_last_first": ratio(m4[mus[-1]], m4[mus[0]]),
+        }
     numbers["collapse"] = collapse_measures(data)
+    # the seed's fit leaves out weak friction (mu >= 0.3 in its conclusions)
+    numbers["collapse_mu_ge_0.3"] = collapse_measures(subset(data, data.column("mu") >= 0.3))
     numbers["low_stress_eta_by_mu"] = {
         f"{m:g}": at(data, "mu", m, "eta_steady", [0.1]) for m in mus
     }
