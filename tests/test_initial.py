@@ -30,9 +30,9 @@ from framework.initial import (
     write_lfdem_configuration,
 )
 
-REFERENCE = Path("/work/shared/reference/lfdem_phi076/D2N500VF0.76Bidi1.4_0.5Square_1_.dat")
+# LF_DEM's initial configuration of the reference run (a copy of shared/reference/)
+REFERENCE = Path(__file__).parent / "data" / "lfdem_phi076" / "D2N500VF0.76Bidi1.4_0.5Square_1_.dat"
 REFERENCE_SIDE = 52.3209769609579
-needs_reference = pytest.mark.skipif(not REFERENCE.is_file(), reason="reference data absent")
 
 
 def brute_force_gaps(packing: Packing) -> np.ndarray:
@@ -217,7 +217,6 @@ def test_packing_rejects_positions_outside_the_box():
 # ---------------------------------------------------------------- LF_DEM's format
 
 
-@needs_reference
 def test_reference_lfdem_configuration_is_read_exactly():
     packing = read_lfdem_configuration(REFERENCE)
     # counts and radii: exact (integers, values printed exactly)
@@ -235,7 +234,6 @@ def test_reference_lfdem_configuration_is_read_exactly():
     assert brute_force_gaps(packing).min() > 0
 
 
-@needs_reference
 def test_lfdem_round_trip_is_exact(tmp_path):
     # written with 17 significant digits, so the doubles come back unchanged
     packing = read_lfdem_configuration(REFERENCE)
