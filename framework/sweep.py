@@ -273,14 +273,6 @@ class SweepConfig(_Strict):
             done.append(key)
         return self
 
-    @property
-    def varied_keys(self) -> list[str]:
-        """Keys that differ between points (grid keys, then keys of explicit points)."""
-        keys = list(self.grid)
-        for point in self.points:
-            keys.extend(k for k in point if k not in keys)
-        return keys
-
 
 def _check_key(key: str) -> str:
     if not _KEY.match(key):

@@ -22,6 +22,9 @@ class Timers:
     >>> timers.add("neighbours", perf_counter() - start)
     >>> list(timers.seconds)
     ['neighbours']
+    >>> timers.reset()
+    >>> dict(timers.seconds)
+    {}
     """
 
     def __init__(self) -> None:

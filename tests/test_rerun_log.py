@@ -223,6 +223,17 @@ def test_second_run_writes_a_second_recording(tmp_path):
     assert RerunLog().priority == 10
 
 
+def test_resumed_run_continues_the_recording_count(tmp_path):
+    """A checkpoint carries the count: a resumed run writes the next file, not run.rrd again."""
+    sim = build_simulation(tiny_scene(observers=[{"type": "rerun", "every": 0.01}]), tmp_path)
+    (recorder,) = [o for o in sim.observers if isinstance(o, RerunLog)]
+    recorder.load_state_dict({"runs": 2})
+    sim.run(strain=0.01)
+    assert recorder.path == tmp_path / "run.run3.rrd" and recorder.path.is_file()
+    assert not (tmp_path / "run.rrd").exists()
+    assert recorder.state_dict() == {"runs": 3}
+
+
 # --- geometry -------------------------------------------------------------------------
 def polygon_area(corners):
     x, y = corners[..., 0], corners[..., 1]
