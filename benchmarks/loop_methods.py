@@ -13,13 +13,17 @@ averaged over the snapshots. Prints tables, writes
 ``docs/figures/loop_methods.csv`` and ``docs/figures/loop_methods.png``.
 
 Run: ``python -m benchmarks.loop_methods`` (about 10 minutes on 2 shared
-cores); bigger: ``--n 2000 --snapshots 20``.
+cores for sigma~ = 1 and 5; sigma~ = 100 takes hours: a few 1e5 steps per strain
+unit); bigger: ``--n 2000 --snapshots 20``. ``--sweeps DIR [DIR ...]`` takes
+the final snapshot (``snapshot.npz``) of every sweep point at each stress instead
+of running.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -74,6 +78,22 @@ def networks_of_run(stress: float, kn: float, args: argparse.Namespace) -> tuple
     sim.attach(grabber)
     sim.run(strain=0.1 * args.snapshots)
     return grabber.networks, time.perf_counter() - started
+
+
+def networks_of_sweeps(folders: list[str], stress: float) -> tuple[list, float]:
+    """The final frictional networks of the sweep points at ``stress`` (``snapshot.npz``)."""
+    networks = []
+    for folder in folders:
+        for path in sorted(Path(folder).glob(f"points/*_stress{stress:g}-*/snapshot.npz")):
+            data = np.load(path)
+            edges = np.column_stack([data["contact_i"], data["contact_j"]]).astype(np.int64)
+            n = len(data["radii"])
+            networks.append({
+                "strain": float(data["strain"]), "n": n, "edges": edges,
+                "separations": np.asarray(data["contact_separation"], dtype=np.float64),
+                "z_mu": 2.0 * len(edges) / n, "max_overlap": float("nan"),
+            })  # fmt: skip
+    return networks, 0.0
 
 
 def best_seconds(repeats: int, network: dict, method: str) -> tuple[float, np.ndarray]:
@@ -141,13 +161,19 @@ def main() -> None:
     parser.add_argument("--preshear", type=float, default=0.5)
     parser.add_argument("--snapshots", type=int, default=6)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--sweeps", nargs="+", metavar="DIR",
+                        help="take the final snapshot of each sweep point at each stress "
+                             "instead of running (runs/seed_phi-small ...)")  # fmt: skip
     args = parser.parse_args()
     print(machine_note())
     started = time.perf_counter()
     rows, summary, numbers = [], [], {}
     for stress in args.stresses:
         kn = STRESSES.get(stress, max(1000.0, 100.0 * stress))
-        networks, seconds = networks_of_run(stress, kn, args)
+        if args.sweeps:
+            networks, seconds = networks_of_sweeps(args.sweeps, stress)
+        else:
+            networks, seconds = networks_of_run(stress, kn, args)
         z_mu = np.mean([net["z_mu"] for net in networks])
         overlap = max(net["max_overlap"] for net in networks)
         print(f"sigma~ {stress:g} (kn {kn:g}): run {seconds:.0f} s, {len(networks)} snapshots, "
@@ -174,7 +200,8 @@ def main() -> None:
                 "order_difference": np.abs(mine - paper).mean(axis=0),
                 "n_l": mine.mean(axis=0),
             })  # fmt: skip
-    print(f"\nN = {args.n}; per stress the mean over {args.snapshots} snapshots")
+    source = "sweep snapshots" if args.sweeps else f"N = {args.n}, {args.snapshots} snapshots"
+    print(f"\n{source}; per stress the mean over the snapshots")
     print_table(
         ["sigma~", "method", "frictional edges", "Z_mu", "ms/snapshot", "disagreement"]
         + [f"n_{o}" for o in ORDERS] + [f"|d n_{o}|" for o in ORDERS],
