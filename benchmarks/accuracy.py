@@ -47,8 +47,10 @@ from benchmarks.common import (
     machine_note,
     packed_state,
     print_table,
+    read_csv,
     relaxation_times,
     rms_difference,
+    save_figure,
     seed_models,
     strain_averaged_viscosity,
     write_csv,
@@ -301,12 +303,7 @@ HEADERS = [
 
 def read_rows(path) -> list[dict]:
     """Rows of an accuracy.csv written before, numbers as floats."""
-    import csv
-
-    text = {"scene", "integrator", "rule", "role", "status", "coordination"}
-    with open(path, newline="") as handle:
-        return [{k: (v if k in text else float(v)) for k, v in row.items()}
-                for row in csv.DictReader(handle)]  # fmt: skip
+    return read_csv(path, {"scene", "integrator", "rule", "role", "status", "coordination"})
 
 
 def convergence_orders(rows: list[dict]) -> list[list]:
@@ -403,8 +400,7 @@ def plot(rows: list[dict], all_scenes: dict[str, Scene], cost: str) -> None:
         ax_row[0].plot([], [], "*", ms=12, mfc="none", mec="k", label="default disp_max 1e-3")
         ax_row[0].legend(fontsize=7)
     fig.tight_layout()
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIGURES / "accuracy.png", dpi=110)
+    save_figure(fig, "accuracy.png")
 
 
 def main() -> None:

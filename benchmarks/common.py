@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -153,6 +154,23 @@ def write_csv(path: Path, headers: Sequence[str], rows: Sequence[Sequence[object
         writer = csv.writer(handle)
         writer.writerow(headers)
         writer.writerows(rows)
+
+
+def read_csv(path: Path, text: Collection[str] = ()) -> list[dict]:
+    """Rows of a CSV from :func:`write_csv`: ``text`` columns as strings, the rest as floats."""
+    import csv
+
+    with open(path, newline="") as handle:
+        return [{k: (v if k in text else float(v)) for k, v in row.items()}
+                for row in csv.DictReader(handle)]  # fmt: skip
+
+
+def save_figure(fig: Any, name: str, dpi: int = 110) -> Path:
+    """Save a matplotlib figure as ``docs/figures/<name>`` (folder created); return the path."""
+    path = FIGURES / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
 
 
 def machine_note() -> str:

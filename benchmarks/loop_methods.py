@@ -33,6 +33,7 @@ from benchmarks.common import (
     packed_state,
     print_table,
     relaxation_times,
+    save_figure,
     seed_models,
     write_csv,
 )
@@ -150,8 +151,7 @@ def plot(summary: list[dict], numbers: dict) -> None:
         ax.set_title(f"sigma~ {stress:g}", fontsize=10)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIGURES / "loop_methods.png", dpi=110)
+    save_figure(fig, "loop_methods.png")
 
 
 def main() -> None:

@@ -31,7 +31,6 @@ bigger: ``--n 2000 --steps 1000``.
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +44,8 @@ from benchmarks.common import (
     machine_note,
     packed_state,
     print_table,
+    read_csv,
+    save_figure,
     seed_models,
     write_csv,
 )
@@ -178,23 +179,17 @@ def plot(results: list[dict]) -> None:
     ax2.set_xlabel("wall seconds per strain unit")
     ax2.set_title("cost per strain (steps per strain differ by model)", fontsize=10)
     fig.tight_layout()
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIGURES / "model_cost.png", dpi=110)
+    save_figure(fig, "model_cost.png")
 
 
 def read_results(path: Path) -> list[dict]:
     """The rows of a ``model_cost.csv`` in the form :func:`measure` returns."""
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
     results = []
-    for row in rows:
-        result: dict = {"model": row["model"]}
+    for row in read_csv(path, {"model", "tangential_state"}):
+        result = {k: int(v) if isinstance(v, float) and v.is_integer() else v
+                  for k, v in row.items() if k in HEADERS}  # fmt: skip
         result["tangential_state"] = row["tangential_state"] == "True"
-        for key in HEADERS[1:]:
-            if key != "tangential_state":
-                value = float(row[key])
-                result[key] = int(value) if value.is_integer() else value
-        result["split"] = {k: float(row[f"ms_{k}"]) for k in SECTIONS}
+        result["split"] = {k: row[f"ms_{k}"] for k in SECTIONS}
         results.append(result)
     return results
 

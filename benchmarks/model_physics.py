@@ -45,6 +45,7 @@ from benchmarks.common import (
     packed_state,
     print_table,
     relaxation_times,
+    save_figure,
     seed_models,
     strain_averaged_viscosity,
     write_csv,
@@ -172,8 +173,7 @@ def plot(results: list[dict], n: int) -> None:
                  "standard errors; labels: |difference to baseline| in combined errors)",
                  fontsize=10)  # fmt: skip
     fig.tight_layout()
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIGURES / "model_physics.png", dpi=110)
+    save_figure(fig, "model_physics.png")
 
 
 def main() -> None:

@@ -19,13 +19,12 @@ Run: ``python -m benchmarks.soak [--steps 100000] [--only rerun --every 3e-4]``.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import FIGURES, print_table
+from benchmarks.common import FIGURES, print_table, write_csv
 from framework.build import build_simulation
 from framework.config import parse_scene
 
@@ -91,9 +90,7 @@ def main() -> None:
           f"sample, {growth / (steps1 - steps0):.1f} B per step")  # fmt: skip
     if args.only is not None:
         return
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    with open(FIGURES / "soak.csv", "w", newline="") as handle:
-        csv.writer(handle).writerows([["steps", "strain", "samples", "rss_mib", "wall_s"], *rows])
+    write_csv(FIGURES / "soak.csv", ["steps", "strain", "samples", "rss_mib", "wall_s"], rows)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,11 @@ Run: ``python -m benchmarks.solvers [--sizes 1000 8000] [--repeat 3]``.
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 
 import numpy as np
 
-from benchmarks.common import FIGURES, print_table, seed_scene
+from benchmarks.common import FIGURES, print_table, save_figure, seed_scene, write_csv
 from framework.dynamics import solve_motion
 from framework.forces import Evaluation
 from framework.observables import relative_viscosity
@@ -91,9 +90,7 @@ def main() -> None:
     print("R_FU of the base scene; time of one velocity evaluation (assembly + factor + 3 solves)")
     headers = ["N", "backend", "ms", "velocity error", "eta_r error", "residual"]
     print_table(headers, rows)
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    with open(FIGURES / "solvers.csv", "w", newline="") as handle:
-        csv.writer(handle).writerows([headers] + rows)
+    write_csv(FIGURES / "solvers.csv", headers, rows)
     plot(rows, args.sizes)
 
 
@@ -126,7 +123,7 @@ def plot(rows: list[list], sizes: list[int]) -> None:
         ax.set_title(f"N = {n}")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(FIGURES / "solvers.png", dpi=120)
+    save_figure(fig, "solvers.png", dpi=120)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,7 @@ from benchmarks.common import (
     machine_note,
     packed_state,
     relaxation_times,
+    save_figure,
     seed_models,
     write_csv,
 )
@@ -262,8 +263,7 @@ def plot(runs: list[dict], kns: list[float]) -> None:
     fig.suptitle(f"Stability map, {what} at phi 0.78, sigma~ {STRESS:g} (rate control: "
                  "the pre-shear's mean rate)", fontsize=11)  # fmt: skip
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIGURES / f"{output_name()}.png", dpi=110)
+    save_figure(fig, f"{output_name()}.png")
 
 
 def print_maps(runs: list[dict], kns: list[float]) -> None:
