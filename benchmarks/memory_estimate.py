@@ -21,11 +21,15 @@ N        models                      measured   estimate   ratio
 64000    + lubrication (CHOLMOD)     862        1082       1.26
 256000   + lubrication (CHOLMOD)     2820       3280       1.16
 64000    + lubrication (SuperLU)     1355       1754       1.29
+2000     + lubrication (PARDISO)     248        373        1.51
+16000    + lubrication (PARDISO)     364        533        1.47
+64000    + lubrication (PARDISO)     769        1082       1.41
 =======  ==========================  =========  =========  =====
 
 The fixed part includes about 100 MiB that numba needs when it compiles the
 kernels on a first run; the per-particle parts bound the large-N growth (1.16 at
-N = 256000 with the sparse matrix).
+N = 256000 with the sparse matrix). MKL's libraries add about 40 MiB at small N;
+PARDISO's factor is no larger than CHOLMOD's, so the CHOLMOD coefficients bound it.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from pathlib import Path
 
 from benchmarks.common import print_table, write_csv
 from framework.config import parse_scene
+from framework.pardiso import pardiso_available
 from workflows.memory_estimate import estimate_bytes
 
 PROBE = """
@@ -45,6 +50,7 @@ import json, resource, sys
 from numba.core import event
 from workflows.build import build_simulation
 from framework.config import parse_scene
+from framework.pardiso import pardiso_available
 with event.install_recorder("numba:compile") as compiles:
     sim = build_simulation(parse_scene(json.loads(sys.argv[1])))
     sim.run(max_steps=3)
@@ -99,6 +105,8 @@ def main() -> None:
     args = parser.parse_args()
     cases = [(2000, False, "auto"), (64000, False, "auto"), (2000, True, "auto"),
              (16000, True, "auto"), (64000, True, "auto"), (64000, True, "superlu")]  # fmt: skip
+    if pardiso_available():
+        cases += [(2000, True, "pardiso"), (16000, True, "pardiso"), (64000, True, "pardiso")]
     if not args.quick:
         cases += [(256000, True, "auto"), (1000000, False, "auto")]
     rows = []

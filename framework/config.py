@@ -212,8 +212,10 @@ class RunConfig(_Strict):
     strain: float | None = Field(None, gt=0.0, description="strain to run")
     time: float | None = Field(None, gt=0.0, description="time to run [1/gd0]")
     overlap_limit: float = Field(0.1, gt=0.0, le=1.0, description="stop when d/a_bar exceeds it")
-    solver: Literal["auto", "cholmod", "superlu"] = Field(
-        "auto", description="sparse backend: CHOLMOD (cvxopt) when installed, else SuperLU"
+    solver: Literal["auto", "cholmod", "superlu", "pardiso"] = Field(
+        "auto",
+        description="sparse backend: auto = CHOLMOD (cvxopt) when installed, else SuperLU; "
+        "pardiso = Intel MKL's PARDISO (pip install mkl), faster and threaded",
     )
     jam_viscosity: float | None = Field(
         1e7,

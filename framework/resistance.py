@@ -18,8 +18,12 @@ once per pattern and only the numeric factorisation each step, in the
 fill-reducing order with the smaller factor of METIS nested dissection (pymetis)
 and AMD; ``"superlu"`` —
 scipy's SuperLU tuned for SPD input (MMD_AT_PLUS_A ordering, symmetric mode,
-no pivoting threshold), which needs nothing extra. ``"auto"`` picks CHOLMOD when
-cvxopt is installed and falls back to SuperLU with a warning otherwise.
+no pivoting threshold), which needs nothing extra; ``"pardiso"`` — Intel MKL's
+PARDISO (:mod:`framework.pardiso`, the ``mkl`` wheel), analysis once per pattern,
+1.7-2 times faster numeric factorisation than CHOLMOD on one thread and threaded
+(``MKL_NUM_THREADS``). ``"auto"`` picks CHOLMOD when cvxopt is installed and falls
+back to SuperLU with a warning otherwise: it stays CHOLMOD so that a scene's
+trajectory does not depend on whether MKL is installed.
 """
 
 from __future__ import annotations
@@ -33,8 +37,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from framework.errors import SolverError
+from framework.pardiso import PardisoFactor, pardiso_available
 from framework.resistance_kernels import assemble
 from framework.timing import Timers
+
+#: particle count from which the PARDISO backend uses MKL's threads
+PARDISO_THREADED_FROM = 8000
 
 
 @dataclass
@@ -260,6 +268,30 @@ class _Cholmod:
         return np.array(solution)
 
 
+class _Pardiso:
+    """MKL PARDISO (:mod:`framework.pardiso`): analysis once per pattern, numeric factor per step.
+
+    One thread below :data:`PARDISO_THREADED_FROM` particles (two threads are slower
+    there: 3.6 against 2.3 ms wall per step at N = 500, equal at 4000), MKL's count
+    from it on (86 against 100 ms wall at 16,000 on 2 cores; ``benchmarks/base_scene.py``).
+    """
+
+    def __init__(self, pattern: SparsePattern, n_rows: int) -> None:
+        row_of_entry = np.repeat(np.arange(n_rows), np.diff(pattern.indptr))
+        upper = pattern.indices >= row_of_entry  # the upper triangle, rows in CSR order
+        self.upper_positions = np.flatnonzero(upper)
+        row_lengths = np.bincount(row_of_entry[upper], minlength=n_rows)
+        indptr = np.concatenate([[0], np.cumsum(row_lengths)])
+        threads = 1 if n_rows < 3 * PARDISO_THREADED_FROM else None
+        self.factor_of_pattern = PardisoFactor(indptr, pattern.indices[upper], threads)
+
+    def factor(self, data: np.ndarray) -> None:
+        self.factor_of_pattern.factor(data[self.upper_positions])
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        return self.factor_of_pattern.solve(rhs)
+
+
 class _ConjugateGradient:
     """Preconditioned conjugate gradients (3x3 block-Jacobi) to a relative tolerance.
 
@@ -317,10 +349,11 @@ class ResistanceSolver:
     ----------
     n_particles : int
         N.
-    backend : {"auto", "cholmod", "superlu", "cg"}
+    backend : {"auto", "cholmod", "superlu", "pardiso", "cg"}
         Sparse backend (module docstring). ``"auto"`` falls back to SuperLU
         with a warning when cvxopt is missing; asking for ``"cholmod"`` without
-        cvxopt is an error naming the fix. ``"cg"`` is iterative.
+        cvxopt, or ``"pardiso"`` without MKL, is an error naming the fix.
+        ``"cg"`` is iterative.
     cg_tolerance : float
         Relative residual of the ``"cg"`` backend.
 
@@ -340,9 +373,15 @@ class ResistanceSolver:
         timers: Timers | None = None,
         cg_tolerance: float = 1e-8,
     ) -> None:
-        if backend not in ("auto", "cholmod", "superlu", "cg"):
+        if backend not in ("auto", "cholmod", "superlu", "pardiso", "cg"):
             raise ValueError(
-                f"unknown solver backend {backend!r}; choose 'auto', 'cholmod', 'superlu' or 'cg'"
+                f"unknown solver backend {backend!r}; choose 'auto', 'cholmod', 'superlu', "
+                "'pardiso' or 'cg'"
+            )
+        if backend == "pardiso" and not pardiso_available():
+            raise ValueError(
+                "solver backend 'pardiso' needs Intel MKL: pip install mkl (or "
+                "'loopdem[pardiso]'), or choose 'cholmod'"
             )
         self.cg_tolerance = float(cg_tolerance)
         if backend in ("auto", "cholmod") and not cholmod_available():
@@ -362,7 +401,7 @@ class ResistanceSolver:
         self.counters = SolverCounters()
         self.timers = timers if timers is not None else Timers()
         self.pattern: SparsePattern | None = None
-        self._factorizer: _SuperLU | _Cholmod | _ConjugateGradient | None = None
+        self._factorizer: _SuperLU | _Cholmod | _Pardiso | _ConjugateGradient | None = None
 
     def solve(
         self,
@@ -411,6 +450,9 @@ class ResistanceSolver:
             if self.backend == "cholmod":
                 order = nested_dissection(n, candidate_i, candidate_j)
                 self._factorizer = _Cholmod(self.pattern, 3 * n, order)
+                self.counters.symbolic_analyses += 1
+            elif self.backend == "pardiso":
+                self._factorizer = _Pardiso(self.pattern, 3 * n)
                 self.counters.symbolic_analyses += 1
             elif self.backend == "cg":
                 self._factorizer = _ConjugateGradient(self.pattern, 3 * n, self.cg_tolerance)

@@ -169,12 +169,14 @@ def test_the_estimate_bounds_the_measured_memory(tmp_path):
     # the machine's peak memory of a build and three steps (benchmarks.memory_estimate)
     from benchmarks.memory_estimate import measure, scene
     from framework.config import parse_scene
+    from framework.pardiso import pardiso_available
 
-    for lubrication in (False, True):
-        data = scene(8000, lubrication, "auto")
+    cases = [(False, "auto"), (True, "auto")] + [(True, "pardiso")] * pardiso_available()
+    for lubrication, solver in cases:
+        data = scene(8000, lubrication, solver)
         measured = measure(data) * 2**20
         estimate = memory_estimate.estimate_bytes(parse_scene(data))
-        assert measured < estimate < 2.0 * measured, (lubrication, measured, estimate)
+        assert measured < estimate < 2.0 * measured, (lubrication, solver, measured, estimate)
 
 
 def test_paths_that_are_folders_or_unwritable(tmp_path, capsys):

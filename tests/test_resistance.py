@@ -110,3 +110,61 @@ def test_metis_order_gives_a_smaller_factor_and_the_same_motion(monkeypatch):
     factors = [s.solver._factorizer.symbolic for s in (best, amd_only)]
     sizes = [len(cvxopt.cholmod.getfactor(factor).V) for factor in factors]
     assert sizes[0] < sizes[1]
+
+
+needs_mkl = pytest.mark.skipif(
+    not resistance.pardiso_available(), reason="Intel MKL (pip install mkl) is not installed"
+)
+
+
+@needs_mkl
+def test_pardiso_gives_the_cholmod_motion_of_the_same_configuration():
+    # the same configuration (a sheared state with springs and dashpots) through both
+    # direct backends: velocities, stress parts and shear rate agree to 1e-12 relative
+    # (different elimination orders of an SPD system with condition ~1e4: round-off only)
+    cholmod = scene("cholmod", n=500)
+    cholmod.run(max_steps=100)
+    assert len(cholmod.state.contacts) > 20
+    pardiso = scene("pardiso", n=500)
+    pardiso.load_state_dict(cholmod.state_dict())
+    a, b = pardiso.motion(), cholmod.motion()
+    scale = np.abs(b.velocity).max()
+    np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-12 * scale)
+    for part in b.stress:
+        scale = np.abs(b.stress[part]).max()
+        np.testing.assert_allclose(a.stress[part], b.stress[part], rtol=0, atol=1e-12 * scale)
+    assert a.shear_rate == pytest.approx(b.shear_rate, rel=1e-12)
+
+
+@needs_mkl
+def test_pardiso_analyses_once_per_pattern_and_runs_deterministically():
+    runs = [scene("pardiso", n=120) for _ in range(2)]
+    for sim in runs:
+        sim.run(max_steps=60)
+    assert np.array_equal(runs[0].state.positions, runs[1].state.positions)
+    counters = runs[0].solver.counters
+    assert counters.factorizations == 60
+    assert counters.symbolic_analyses == counters.pattern_builds <= runs[0].neighbours.builds
+    # 60 steps of an SPD run stay within round-off growth of the CHOLMOD run
+    reference = scene("cholmod", n=120)
+    reference.run(max_steps=60)
+    np.testing.assert_allclose(runs[0].state.positions, reference.state.positions, atol=1e-9)
+
+
+@needs_mkl
+def test_pardiso_names_a_matrix_that_is_not_positive_definite():
+    from framework.errors import SolverError
+    from framework.pardiso import PardisoFactor
+
+    # [[1, 2], [2, 1]] has eigenvalues 3 and -1
+    factor = PardisoFactor(np.array([0, 2, 3]), np.array([0, 1, 1]))
+    with pytest.raises(SolverError, match="not positive definite"):
+        factor.factor(np.array([1.0, 2.0, 1.0]))
+    factor.factor(np.array([2.0, 1.0, 2.0]))
+    np.testing.assert_allclose(factor.solve(np.array([[3.0], [3.0]])), [[1.0], [1.0]], rtol=1e-14)
+
+
+def test_pardiso_without_mkl_names_the_fix(monkeypatch):
+    monkeypatch.setattr(resistance, "pardiso_available", lambda: False)
+    with pytest.raises(ValueError, match="pip install mkl"):
+        ResistanceSolver(10, "pardiso")

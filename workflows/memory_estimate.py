@@ -7,7 +7,8 @@ The estimate is affine in the particle count N:
 where the sparse term counts when the scene assembles and factorises the 3N x 3N
 resistance matrix (a ``lubrication`` model, or a contact ``dashpot``): the
 matrix and its factor, CHOLMOD's (``solver: auto`` with cvxopt installed, or
-``cholmod``) or SuperLU's, whose fill-in is about twice larger. The coefficients
+``cholmod``; PARDISO's, ``pardiso``, is no larger) or SuperLU's, whose fill-in
+is about twice larger. The coefficients
 are upper envelopes of the peak resident memory that ``python -m
 benchmarks.memory_estimate`` measures (the interpreter and libraries, the
 packing build, the state and pair tables, the first steps with the matrix; its
@@ -33,7 +34,7 @@ from framework.errors import ConfigError
 FIXED_BYTES = 350 * 2**20
 #: state, pair tables, contacts, packing build, observers' sample buffers [bytes per particle]
 PER_PARTICLE_BYTES = 1_000
-#: sparse resistance matrix and its CHOLMOD factor [bytes per particle]
+#: sparse resistance matrix and its CHOLMOD (or PARDISO) factor [bytes per particle]
 PER_PARTICLE_CHOLMOD_BYTES = 11_000
 #: the same with SciPy's SuperLU [bytes per particle]
 PER_PARTICLE_SUPERLU_BYTES = 22_000
@@ -79,7 +80,7 @@ def estimate_bytes(scene: SceneConfig) -> int:
     """
     per_particle = PER_PARTICLE_BYTES
     if uses_sparse_matrix(scene):
-        cholmod = scene.run.solver == "cholmod" or (
+        cholmod = scene.run.solver in ("cholmod", "pardiso") or (
             scene.run.solver == "auto" and importlib.util.find_spec("cvxopt") is not None
         )
         per_particle += PER_PARTICLE_CHOLMOD_BYTES if cholmod else PER_PARTICLE_SUPERLU_BYTES
