@@ -3,11 +3,12 @@
 Matrices: R_FU of the seed's base scene (phi 0.78, sigma~ 3, lubrication, dashpot
 as lubrication at contact) after a short run, at each N. For each backend the
 factorisation + the three solves of one step are timed (best of ``--repeat``).
-The direct backends (CHOLMOD, SuperLU) are compared with conjugate gradients at
-a ladder of tolerances: relative residual, velocity error against CHOLMOD and
-the error of eta_r computed from those velocities; the relative residual
-``max_s |R_FU v_s - F_s| / |F_s|`` over the right-hand sides is checked against
-the matrix assembled independently with scipy. Prints a table, writes
+The direct backends (CHOLMOD, SuperLU, and PARDISO when MKL is installed) are
+compared with conjugate gradients at a ladder of tolerances: relative residual,
+velocity error against CHOLMOD and the error of eta_r computed from those
+velocities; the relative residual ``max_s |R_FU v_s - F_s| / |F_s|`` over the
+right-hand sides is checked against the matrix assembled independently with
+scipy. Prints a table, writes
 ``docs/figures/solvers.csv`` and ``docs/figures/solvers.png``.
 
 Run: ``python -m benchmarks.solvers [--sizes 1000 8000] [--repeat 3]``.
@@ -24,6 +25,7 @@ from benchmarks.common import FIGURES, print_table, save_figure, seed_scene, wri
 from framework.dynamics import solve_motion
 from framework.forces import Evaluation
 from framework.observables import relative_viscosity
+from framework.pardiso import pardiso_available
 from framework.resistance import ResistanceSolver
 from framework.simulation import Simulation
 from models.contact import ContactDashpot
@@ -74,7 +76,8 @@ def main() -> None:
         sim = seed_scene(n, stress=3.0, kn=500.0, dashpot=ContactDashpot(relaxation_time=-1.0))
         sim.run(strain=0.05)
         reference = None
-        variants = [("cholmod", None), ("superlu", None)] + [("cg", t) for t in TOLERANCES]
+        direct = ["cholmod", "superlu"] + ["pardiso"] * pardiso_available()
+        variants = [(b, None) for b in direct] + [("cg", t) for t in TOLERANCES]
         for backend, tolerance in variants:
             solver = ResistanceSolver(n, backend, cg_tolerance=tolerance or 1e-8)
             best = np.inf
