@@ -22,11 +22,13 @@ from numba import njit
 from framework.forces import Evaluation, ForceModel, Source
 from models.lubrication_kernels import (
     N_PAIR_COEFFICIENTS,
-    lubrication_coefficients,
+    PREFACTOR_CACHE_SIZE,
     lubrication_is_active,
     lubrication_model_flag,
+    pair_prefactors,
     pair_resistance_block,
     rotation_stresslet_flag,
+    scale_by_gap,
     shear_forces_torques,
     shear_strain_stresslets,
     velocity_stresslet_map,
@@ -53,11 +55,16 @@ def _lubrication_system(
     weights = np.zeros((n_particles, 3, 3))
     pair_out = np.empty((2, 3))
     pair_map = np.empty((6, 3))
+    cache_radii = np.empty((PREFACTOR_CACHE_SIZE, 2))
+    cache = np.empty((PREFACTOR_CACHE_SIZE, N_PAIR_COEFFICIENTS))
+    cached = 0
+    scratch = np.empty(N_PAIR_COEFFICIENTS)
     for c in range(m):
         a, b = i[c], j[c]
         nx, ny = normal[c, 0], normal[c, 1]
-        lubrication_coefficients(radii[a], radii[b], reduced_gap[c], regularization, model,
-                                 coefficients[c])  # fmt: skip
+        prefactors, cached = pair_prefactors(radii[a], radii[b], cache_radii, cache, cached,
+                                             scratch)  # fmt: skip
+        scale_by_gap(prefactors, reduced_gap[c], regularization, model, coefficients[c])
         pair_resistance_block(coefficients[c], nx, ny, blocks[c])
         shear_forces_torques(coefficients[c], nx, ny, 1.0, pair_out)
         for k in range(3):

@@ -594,6 +594,100 @@ def lubrication_coefficients(
     return out
 
 
+#: entries of a pair coefficient array that carry ``1/eps`` (the X families); the
+#: others carry ``ln(1/eps)``
+_INVERSE_GAP_ENTRY = np.zeros(N_PAIR_COEFFICIENTS, dtype=np.bool_)
+for _family in (XA11, XG11, XM11):
+    _INVERSE_GAP_ENTRY[_family : _family + 4] = True
+
+#: radius pairs whose gap-free coefficients :func:`pair_prefactors` keeps (bidisperse: 4)
+PREFACTOR_CACHE_SIZE = 8
+
+
+@njit(cache=True)
+def pair_prefactors(
+    a_i: float,
+    a_j: float,
+    cache_radii: np.ndarray,
+    cache: np.ndarray,
+    cached: int,
+    scratch: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """The 36 scalar functions of a radius pair without their gap factors, kept per pair.
+
+    The size-ratio functions are the same for every pair of the same two radii, so a
+    loop over pairs computes them once per radius pair: row ``s < cached`` of ``cache``
+    holds those of ``cache_radii[s]``. A new radius pair takes the next free row; when
+    all are taken (a polydisperse packing), they are computed into ``scratch``.
+    :func:`scale_by_gap` of the result equals :func:`lubrication_coefficients` bit for
+    bit (the same products, in the same order, with the gap factors set to 1).
+
+    Parameters
+    ----------
+    a_i, a_j : float
+        Radii [a].
+    cache_radii : (C, 2) float array
+        The radius pairs of the cached rows.
+    cache : (C, 36) float array
+        Their functions.
+    cached : int
+        Rows in use.
+    scratch : (36,) float array
+        Used when the cache is full.
+
+    Returns
+    -------
+    (36,) float array, int
+        The functions, and the rows in use now.
+    """
+    for row in range(cached):
+        if cache_radii[row, 0] == a_i and cache_radii[row, 1] == a_j:
+            return cache[row], cached
+    if cached == len(cache):
+        _fill_scalar_functions(a_i, a_j, 1.0, 1.0, scratch)
+        return scratch, cached
+    cache_radii[cached, 0] = a_i
+    cache_radii[cached, 1] = a_j
+    _fill_scalar_functions(a_i, a_j, 1.0, 1.0, cache[cached])
+    return cache[cached], cached + 1
+
+
+@njit(cache=True)
+def scale_by_gap(
+    prefactors: np.ndarray, xi: float, delta_l: float, lubrication_model: int, out: np.ndarray
+) -> np.ndarray:
+    """The coefficients of a pair at reduced gap ``xi`` from its :func:`pair_prefactors`.
+
+    The X families times ``1/(xi + delta_L)``, the Y families times ``ln(1/(xi +
+    delta_L))`` (0 for :data:`LUBRICATION_NORMAL`); the same as
+    :func:`lubrication_coefficients` of the pair.
+
+    Parameters
+    ----------
+    prefactors : (36,) float array
+        From :func:`pair_prefactors`.
+    xi, delta_l : float
+        Reduced gap and regularisation [dimensionless].
+    lubrication_model : int
+        :data:`LUBRICATION_TANGENTIAL` or :data:`LUBRICATION_NORMAL`.
+    out : (36,) float array
+        Overwritten (units of :func:`lubrication_coefficients`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``out``.
+    """
+    inverse_gap, log_gap = regularised_gap_factors(xi, delta_l)
+    if lubrication_model == LUBRICATION_NORMAL:
+        log_gap = 0.0
+    elif lubrication_model != LUBRICATION_TANGENTIAL:
+        raise ValueError("lubrication_model flag must be LUBRICATION_NORMAL or _TANGENTIAL")
+    for k in range(N_PAIR_COEFFICIENTS):
+        out[k] = prefactors[k] * (inverse_gap if _INVERSE_GAP_ENTRY[k] else log_gap)
+    return out
+
+
 @njit(cache=True)
 def dashpot_coefficients(
     a_i: float,

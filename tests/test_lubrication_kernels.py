@@ -1231,3 +1231,27 @@ def test_velocity_stresslet_map_is_the_linear_map_of_the_pair_stresslets(model, 
             np.testing.assert_allclose(mapping[k], by_kernel, rtol=0, atol=1e-13 * scale)
     with pytest.raises(ValueError, match="rotation_stresslet flag"):
         lk.velocity_stresslet_map(c, 1.0, 0.0, 7, out)
+
+
+@pytest.mark.parametrize("model", [lk.LUBRICATION_TANGENTIAL, lk.LUBRICATION_NORMAL])
+@pytest.mark.parametrize("species", [2, 40])
+def test_the_pair_loop_gives_the_per_pair_coefficients_bit_for_bit(model, species):
+    # the lubrication loop computes the size-ratio functions once per radius pair
+    # (models.lubrication_kernels.pair_prefactors) and scales them by the gap factors;
+    # that must be the per-pair function exactly: bidisperse (4 radius pairs, all
+    # cached) and 40 radii (the cache of 8 overflows into the per-pair path)
+    from models.lubrication import _lubrication_system
+
+    rng = np.random.default_rng(species)
+    n, m = 60, 400
+    radii = rng.choice(np.linspace(1.0, 1.4, species), n)
+    i = rng.integers(0, n - 1, m)
+    j = rng.integers(i + 1, n)
+    angle = rng.uniform(0, 2 * np.pi, m)
+    normal = np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    xi = rng.uniform(-5e-4, 0.5, m)
+    coefficients = _lubrication_system(i, j, normal, xi, radii, 1e-3, model, 0, n)[0]
+    for c in range(m):
+        expected = lk.lubrication_coefficients(radii[i[c]], radii[j[c]], xi[c], 1e-3, model,
+                                               np.empty(36))  # fmt: skip
+        assert np.array_equal(coefficients[c], expected), c
