@@ -183,6 +183,18 @@ def cholmod_available() -> bool:
     return True
 
 
+def unavailable_backend(backend: str) -> str | None:
+    """Why the solver ``backend`` cannot run on this machine, with the fix; None if it can."""
+    if backend == "cholmod" and not cholmod_available():
+        return "solver backend 'cholmod' needs cvxopt: pip install cvxopt, or choose 'superlu'"
+    if backend == "pardiso" and not pardiso_available():
+        return (
+            "solver backend 'pardiso' needs Intel MKL: pip install mkl (or "
+            "'loopdem[pardiso]'), or choose 'cholmod'"
+        )
+    return None
+
+
 class _SuperLU:
     """SuperLU on the full symmetric matrix; no reusable symbolic step in scipy."""
 
@@ -378,17 +390,11 @@ class ResistanceSolver:
                 f"unknown solver backend {backend!r}; choose 'auto', 'cholmod', 'superlu', "
                 "'pardiso' or 'cg'"
             )
-        if backend == "pardiso" and not pardiso_available():
-            raise ValueError(
-                "solver backend 'pardiso' needs Intel MKL: pip install mkl (or "
-                "'loopdem[pardiso]'), or choose 'cholmod'"
-            )
         self.cg_tolerance = float(cg_tolerance)
-        if backend in ("auto", "cholmod") and not cholmod_available():
-            if backend == "cholmod":
-                raise ValueError(
-                    "solver backend 'cholmod' needs cvxopt: pip install cvxopt, or choose 'superlu'"
-                )
+        problem = unavailable_backend(backend)
+        if problem is not None:
+            raise ValueError(problem)
+        if backend == "auto" and not cholmod_available():
             warnings.warn(
                 "cvxopt is not installed: the resistance solver falls back to SuperLU "
                 "(about 2x slower); pip install cvxopt for CHOLMOD",

@@ -165,6 +165,21 @@ def test_memory_beyond_the_machine_is_refused_unless_forced(tmp_path, capsys, mo
     assert main(["validate", str(small), "--force"]) == 0
 
 
+def test_a_solver_backend_this_machine_lacks_is_named_with_its_fix(tmp_path, capsys, monkeypatch):
+    import framework.resistance as resistance
+
+    monkeypatch.setattr(resistance, "pardiso_available", lambda: False)
+    scene = write_scene(tmp_path, run={**SCENE["run"], "solver": "pardiso"},
+                        models=[*SCENE["models"], {"type": "lubrication"}])  # fmt: skip
+    out = tmp_path / "run"
+    for command in (["validate", str(scene)], ["run", str(scene), "--out", str(out)]):
+        assert main(command) == 2
+        line = one_line(capsys.readouterr().err)
+        assert "run.solver: solver backend 'pardiso' needs Intel MKL: pip install mkl" in line
+        assert "overlap" not in line  # not mistaken for a bad initial configuration
+    assert not (out / "run.mcap").exists()
+
+
 def test_the_estimate_bounds_the_measured_memory(tmp_path):
     # the machine's peak memory of a build and three steps (benchmarks.memory_estimate)
     from benchmarks.memory_estimate import measure, scene

@@ -32,6 +32,7 @@ from framework.forces import ForceModel
 from framework.integrators import Euler, Integrator, PredictorCorrector, StepRule
 from framework.jamming import JamCriterion
 from framework.observer import Observer
+from framework.resistance import unavailable_backend
 from framework.simulation import Simulation
 from framework.state import State
 
@@ -192,6 +193,9 @@ def build_simulation(scene: SceneConfig, output_dir: str | Path | None = None) -
     output_dir : str or Path, optional
         Where observers write their files (``Simulation.output_dir``).
     """
+    problem = unavailable_backend(scene.run.solver)
+    if problem is not None:
+        raise ConfigError(f"run.solver: {problem}")
     observers = [build_observer(o, k) for k, o in enumerate(scene.observers)]
     models = [build_model(m) for m in scene.models]
     integrator, rule = build_integrator(scene)
