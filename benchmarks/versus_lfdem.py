@@ -9,6 +9,19 @@ contact (``contact_relaxation_time = -1``), Euler, ``disp_max`` 1e-3, and LF_DEM
 conventions in loopdem (``rotation_stresslet="lfdem"``, no Einstein term, stress per
 unit area; tests/data/lfdem_phi076/README.md).
 
+``--control rate`` imposes the shear rate ``--rate`` (gd/gd0, default 1) instead:
+with ``--mu 0`` the contacts are frictionless (LF_DEM's ``-r 1h``, ``friction_model
+= 0``, kn in hydrodynamic units F_H/a with F_H = 6 pi eta0 a^2 gd, i.e. ``kn/rate``;
+loopdem's ``RateControl`` with ``friction=None``), with ``--mu`` > 0 the CLM (``-r
+RATEcl``, kn in F0/a). Under stress control ``--mu 0`` is the CLM with mu 0.
+
+One convention differs and is not changed here: LF_DEM's affine forcing of a
+contact dashpot, R_FU^dashpot U_inf, puts the torques a_i n x F on the two particles
+(ContactDashpot::getRFU_Uinf), where loopdem applies the dashpot's own R_FU blocks
+(lubrication's YB pattern) to U_inf. The two agree for equal radii; for a 1-1.4 pair
+they differ, which raises loopdem's eta_r by about 3e-4 in a sheared configuration
+with many contacts (docs/accuracy-and-speed.md §9).
+
 Rows per N:
 
 - ``LF_DEM``: the binary given with ``--lfdem`` (not shipped, not built by the
@@ -25,7 +38,8 @@ loopdem), the median over rounds, which on a shared machine is what an idle core
 would take; wall seconds are printed too. A step's cost excludes start-up: loopdem
 times ``run`` only, LF_DEM the difference between the window and a run of one
 output interval. eta_r is the window's mean-rate viscosity sigma~ dt / dgamma (the
-strain average under stress control, PHYSICS.md §9); ``eta(1st)`` the instantaneous
+strain average under stress control, PHYSICS.md §9), under rate control the mean of
+the instantaneous values sampled every interval; ``eta(1st)`` the instantaneous
 value at the first sample (``--interval``, default 0.01 strain), where the two
 trajectories still agree closely.
 
@@ -34,9 +48,11 @@ after one strain unit of shear by loopdem (closer to the steady state; neither c
 has a contact history at the start, LF_DEM's file carries none).
 
 Run: ``python -m benchmarks.versus_lfdem [--lfdem PATH] [--sizes 500 1000 4000]
-[--strain 0.1] [--preshear 1] [--repeats 2] [--stress 3] [--kn 500] [--mu 1]``. Without ``--lfdem``
+[--strain 0.1] [--preshear 1] [--repeats 2] [--control stress|rate] [--stress 3]
+[--rate 1] [--kn 500] [--mu 1] [--tag NAME]``. Without ``--lfdem``
 (or with a path that is not an executable) loopdem runs alone and says so. Writes
-``docs/figures/versus_lfdem.csv`` and ``versus_lfdem.png``.
+``docs/figures/versus_lfdem.csv`` and ``versus_lfdem.png`` (``versus_lfdem_NAME.*``
+with ``--tag NAME``).
 """
 
 from __future__ import annotations
@@ -49,14 +65,14 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.common import FIGURES, machine_note, print_table, save_figure, write_csv
 from framework.box import LeesEdwardsBox
-from framework.control import StressControl
+from framework.control import Control, RateControl, StressControl
 from framework.initial import (
     Packing,
     random_packing,
@@ -81,27 +97,94 @@ FASTER_TOLERANCE = 1e-4
 
 @dataclass(frozen=True)
 class Scene:
-    """The physical parameters shared by both codes."""
+    """The physical parameters shared by both codes.
 
+    ``control`` is ``"stress"`` (sigma~ = ``stress`` [sigma0]) or ``"rate"`` (gd =
+    ``rate`` [gd0]). The contacts carry the CLM with ``mu`` except under rate control
+    with ``mu = 0``, where they are frictionless (LF_DEM's ``friction_model = 0``;
+    under stress control LF_DEM's ``-s VALUEcl`` always switches the CLM on). kn
+    (kt = kn/2) is in F0/a, F0 the critical load; frictionless, F0 is only the unit
+    that makes ``rate`` and ``kn`` numbers: F0 = 6 pi eta0 a^2 gd0.
+    """
+
+    control: str = "stress"
     stress: float = 3.0
+    rate: float = 1.0
     kn: float = 500.0
     mu: float = 1.0
     disp_max: float = 1e-3
     interval: float = 0.01
 
+    def __post_init__(self) -> None:
+        if self.control not in ("stress", "rate"):
+            raise ValueError(f"control must be 'stress' or 'rate', got {self.control!r}")
+        if not (self.stress > 0 and self.rate > 0 and self.kn > 0 and self.mu >= 0):
+            raise ValueError(
+                f"need stress > 0, rate > 0, kn > 0 and mu >= 0, got stress {self.stress}, "
+                f"rate {self.rate}, kn {self.kn}, mu {self.mu}"
+            )
+
+    @property
+    def frictionless(self) -> bool:
+        """Frictionless contacts (rate control with mu = 0)."""
+        return self.control == "rate" and self.mu == 0
+
+    @property
+    def lfdem_unit(self) -> str:
+        """LF_DEM's force-unit suffix of the scene: ``h`` (hydrodynamic) frictionless, else ``cl``.
+
+        The critical load cannot be a unit of a frictionless run: LF_DEM switches to
+        the CLM whenever a critical load is defined. Its hydrodynamic force unit is
+        F_H = 6 pi eta0 a^2 gd = ``rate`` F0.
+        """
+        return "h" if self.frictionless else "cl"
+
+    def lfdem_arguments(self) -> list[str]:
+        """LF_DEM's control option: ``-s SIGMAcl``, ``-r RATEcl``, or ``-r 1h`` frictionless.
+
+        ``-r Xcl`` sets gd = X F_cl / (6 pi eta0 a^2) = X gd0; ``-r 1h`` runs at the
+        unit rate of the hydrodynamic units, and kn in those units carries the rate
+        (:meth:`lfdem_parameters`).
+        """
+        if self.control == "stress":
+            return ["-s", f"{self.stress:.12g}cl"]
+        return ["-r", "1h" if self.frictionless else f"{self.rate:.12g}cl"]
+
     def lfdem_parameters(self, strain: float) -> str:
         """LF_DEM parameter file for a run of ``strain`` (times in strain units, suffix h)."""
+        unit = self.lfdem_unit
+        # kn in F_H/a = (kn/rate) F0/a frictionless
+        kn = self.kn / self.rate if self.frictionless else self.kn
+        friction = (
+            ["friction_model = 0"]
+            if self.frictionless
+            else ["friction_model = 2", f"mu_static = {self.mu:.12g}"]
+        )
         lines = [
             "lubrication_model = tangential", "lub_max_gap = 0.5",
-            "lub_reduce_parameter = 1e-3", "sd_coeff = 1", "friction_model = 2",
-            f"mu_static = {self.mu:g}", f"kn = {self.kn:g}cl", "kt = 0.5kn", "kr = 0kn",
-            "contact_relaxation_time = -1cl", "contact_relaxation_time_tan = -1cl",
+            "lub_reduce_parameter = 1e-3", "sd_coeff = 1", *friction,
+            f"kn = {kn:.12g}{unit}", "kt = 0.5kn", "kr = 0kn",
+            f"contact_relaxation_time = -1{unit}", f"contact_relaxation_time_tan = -1{unit}",
             "integration_method = 0", "fixed_dt = false", f"disp_max = {self.disp_max:g}",
             f"time_end = {strain:.12g}h", f"time_interval_output_data = {self.interval:g}h",
             f"time_interval_output_config = {strain:.12g}h", "out_data_particle = false",
             "out_data_interaction = false", "origin_zero_flow = true",
         ]  # fmt: skip
         return "".join(f"{line};\n" for line in lines)
+
+    def loopdem_control(self) -> Control:
+        """The loopdem control of the scene."""
+        if self.control == "stress":
+            return StressControl(self.stress)
+        return RateControl(self.rate)
+
+    def describe(self) -> str:
+        """One line naming the control and the friction."""
+        control = (
+            f"sigma~ {self.stress:g}" if self.control == "stress" else f"rate {self.rate:g} gd0"
+        )
+        friction = "frictionless" if self.frictionless else f"CLM mu {self.mu:g}"
+        return f"{control}, {friction}, kn {self.kn:g}"
 
 
 @dataclass
@@ -116,6 +199,19 @@ class Result:
     eta_first: float
 
 
+def window_viscosity(scene: Scene, time: float, strain: float, samples: np.ndarray) -> float:
+    """eta_r of a window from its start [dimensionless].
+
+    Under stress control the mean-rate viscosity sigma~ ``time / strain`` (``time``
+    in 1/gd0, ``strain`` the window's, PHYSICS.md §9); under rate control (time and
+    strain averages coincide) the mean of the instantaneous eta_r ``samples`` at every
+    interval after the start, which both codes take at the same strains.
+    """
+    if scene.control == "stress":
+        return scene.stress * time / strain
+    return float(np.mean(samples))
+
+
 def loopdem_simulation(
     packing: Packing, scene: Scene, faster: bool, observers: Sequence[Observer] = ()
 ) -> Simulation:
@@ -123,13 +219,14 @@ def loopdem_simulation(
     state = State(packing.positions, np.zeros(len(packing.radii)), packing.radii,
                   LeesEdwardsBox(packing.lx, packing.ly))  # fmt: skip
     contact = LinearSpringContact(
-        kn=scene.kn, kt=scene.kn / 2, friction=CriticalLoad(scene.mu),
+        kn=scene.kn, kt=scene.kn / 2,
+        friction=None if scene.frictionless else CriticalLoad(scene.mu),
         dashpot=ContactDashpot(relaxation_time=-1.0),
     )  # fmt: skip
     return Simulation(
         state,
         [StokesDrag(), Lubrication(rotation_stresslet="lfdem"), contact],
-        StressControl(scene.stress),
+        scene.loopdem_control(),
         integrator=Euler(springs="implicit" if faster else "explicit"),
         step_rule=StepRule(
             disp_max=scene.disp_max, error_tolerance=FASTER_TOLERANCE if faster else None
@@ -146,10 +243,9 @@ def loopdem_run(path: Path, scene: Scene, strain: float, faster: bool) -> Result
     cpu, wall = time.process_time(), time.perf_counter()
     summary = sim.run(strain=strain)
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-    columns = rheology.columns()
-    return Result(summary.steps, cpu, wall, sim.state.strain,
-                  scene.stress * sim.state.time / sim.state.strain,
-                  float(columns["eta_r"][1]))  # fmt: skip
+    eta = rheology.columns()["eta_r"]
+    mean = window_viscosity(scene, sim.state.time, sim.state.strain, eta[1:])
+    return Result(summary.steps, cpu, wall, sim.state.strain, mean, float(eta[1]))
 
 
 def presheared(packing: Packing, scene: Scene, strain: float) -> Packing:
@@ -188,7 +284,7 @@ def lfdem_once(binary: Path, folder: Path, config: Path, scene: Scene, strain: f
     env = dict(os.environ, **LFDEM_THREADS)
     cpu, wall = _children_cpu(), time.perf_counter()
     subprocess.run(
-        [str(binary), "-s", f"{scene.stress:g}cl", config.name, parameters.name],
+        [str(binary), *scene.lfdem_arguments(), config.name, parameters.name],
         cwd=folder, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )  # fmt: skip
     cpu, wall = _children_cpu() - cpu, time.perf_counter() - wall
@@ -196,8 +292,8 @@ def lfdem_once(binary: Path, folder: Path, config: Path, scene: Scene, strain: f
     data = np.loadtxt(next(folder.glob("data_*_shear.dat")), ndmin=2)
     # columns: 1 time, 2 strain, 4 viscosity (LF_DEM's data header)
     first = data[np.argmin(abs(data[:, 1] - scene.interval)), 3] if len(data) > 1 else np.nan
-    eta_mean = scene.stress * data[-1, 0] / data[-1, 1]
-    return Result(steps, cpu, wall, float(data[-1, 1]), float(eta_mean), float(first))
+    eta_mean = window_viscosity(scene, data[-1, 0], data[-1, 1], data[1:, 3])
+    return Result(steps, cpu, wall, float(data[-1, 1]), eta_mean, float(first))
 
 
 def lfdem_run(binary: Path, folder: Path, config: Path, scene: Scene, strain: float) -> Result:
@@ -214,14 +310,16 @@ def lfdem_run(binary: Path, folder: Path, config: Path, scene: Scene, strain: fl
     return full
 
 
-def warm_up() -> None:
-    """Load (or compile) loopdem's numba kernels before anything is timed."""
+def warm_up(scene: Scene) -> None:
+    """Load (or compile) loopdem's numba kernels for ``scene`` before anything is timed."""
     folder = Path(tempfile.mkdtemp(prefix="loopdem-warmup-"))
+    # a high stress forms contacts within the short run
+    quick = replace(scene, stress=50.0) if scene.control == "stress" else scene
     try:
         path = folder / "warmup.dat"
         write_lfdem_configuration(path, random_packing(200, 0.78, seed=2))
         for faster in (False, True):
-            loopdem_run(path, Scene(stress=50.0), 0.02, faster)
+            loopdem_run(path, quick, 0.02, faster)
     finally:
         shutil.rmtree(folder)
 
@@ -232,9 +330,15 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[500, 1000, 4000])
     parser.add_argument("--strain", type=float, default=0.1, help="strain window")
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument(
+        "--control", choices=["stress", "rate"], default="stress", help="imposed stress or rate"
+    )
     parser.add_argument("--stress", type=float, default=3.0, help="sigma~ (LF_DEM -s VALUEcl)")
-    parser.add_argument("--kn", type=float, default=500.0)
-    parser.add_argument("--mu", type=float, default=1.0)
+    parser.add_argument("--rate", type=float, default=1.0, help="gd/gd0 under --control rate")
+    parser.add_argument("--kn", type=float, default=500.0, help="kn [F0/a]")
+    parser.add_argument(
+        "--mu", type=float, default=1.0, help="CLM mu; 0 under --control rate: frictionless"
+    )
     parser.add_argument("--area-fraction", type=float, default=0.78)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument(
@@ -252,7 +356,8 @@ def main() -> None:
     parser.add_argument("--no-faster", action="store_true", help="skip loopdem's faster row")
     parser.add_argument("--tag", default="", help="suffix of the CSV/PNG names")
     args = parser.parse_args()
-    scene = Scene(stress=args.stress, kn=args.kn, mu=args.mu, interval=args.interval)
+    scene = Scene(control=args.control, stress=args.stress, rate=args.rate, kn=args.kn,
+                  mu=args.mu, interval=args.interval)  # fmt: skip
     if not args.interval < args.strain:
         raise SystemExit("--interval must be shorter than the --strain window")
     binary = args.lfdem.resolve() if args.lfdem else None
@@ -262,7 +367,7 @@ def main() -> None:
     if binary is None:
         print("No LF_DEM binary given (--lfdem PATH): loopdem runs alone.")
     print(machine_note())
-    warm_up()
+    warm_up(scene)
     variants = ["matched"] + ([] if args.no_faster else ["faster"])
     codes = (["LF_DEM"] if binary else []) + [f"loopdem {v}" for v in variants]
     rows, records = [], []
@@ -318,8 +423,8 @@ def main() -> None:
             print(f"  N={n}: faster settings take {matched_cost / (faster / args.strain):.2f}x "
                   "less CPU per strain than the matched ones")  # fmt: skip
         shutil.rmtree(folder)
-    print(f"\nphi {args.area_fraction}, sigma~ {scene.stress:g}, CLM mu {scene.mu:g}, "
-          f"kn {scene.kn:g}, Euler, disp_max {scene.disp_max:g}, strain window "
+    print(f"\nphi {args.area_fraction}, {scene.describe()}, Euler, disp_max "
+          f"{scene.disp_max:g}, strain window "
           f"{args.strain:g} after {args.preshear:g} of preshear, median of {args.repeats} "
           "alternating runs (CPU time)")  # fmt: skip
     print_table(["N", "code", "steps", "steps/strain", "ms/step", "s/strain", "wall s/strain",
