@@ -107,11 +107,6 @@ class PardisoFactor:
         # frees PARDISO's memory when the factor is collected or at exit
         self.release = weakref.finalize(self, _call, self._arrays, -1, self.n_rows, 0)
 
-    @property
-    def factor_nonzeros(self) -> int:
-        """Nonzeros of the Cholesky factor (from the analysis)."""
-        return int(self._arrays[6][17])
-
     def factor(self, values: np.ndarray) -> None:
         """Numeric factorisation of the matrix with these upper-triangle ``values``."""
         self._values[:] = values
@@ -135,14 +130,13 @@ def _parameters() -> np.ndarray:
 
     METIS nested dissection, no iterative refinement (PARDISO's default of two steps
     triples the cost of a solve and gains nothing on an SPD matrix: 7e-15 relative
-    error without it), no matrix check, the factor's nonzeros reported in entry 17.
+    error without it), no matrix check.
     """
     iparm = np.zeros(64, dtype=np.int32)
     iparm[0] = 1  # the entries below are given, not defaults
     iparm[1] = 2  # fill-reducing order: METIS nested dissection
     iparm[7] = 0  # iterative refinement steps
     iparm[9] = 8  # pivot perturbation 1e-8 (used by indefinite types only)
-    iparm[17] = -1  # report the nonzeros of the factor
     return iparm
 
 

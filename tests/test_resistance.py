@@ -158,7 +158,6 @@ def test_pardiso_names_a_matrix_that_is_not_positive_definite():
 
     # [[1, 2], [2, 1]] has eigenvalues 3 and -1
     factor = PardisoFactor(np.array([0, 2, 3]), np.array([0, 1, 1]))
-    assert factor.factor_nonzeros == 3  # the dense 2 x 2 factor
     with pytest.raises(SolverError, match="not positive definite"):
         factor.factor(np.array([1.0, 2.0, 1.0]))
     factor.factor(np.array([2.0, 1.0, 2.0]))
