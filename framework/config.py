@@ -242,6 +242,12 @@ class _ObserverBase(_Strict):
     every: float = Field(0.1, gt=0.0, description="sampling interval in strain")
 
 
+def _check_finer(scalars_every: float | None, every: float) -> None:
+    """Refuse a logger's scalars interval ``scalars_every`` [strain] coarser than ``every``."""
+    if scalars_every is not None and scalars_every > every:
+        raise ValueError(f"scalars_every ({scalars_every}) must not exceed every ({every})")
+
+
 class RheologyObserverConfig(_ObserverBase):
     """Per-sample scalars, written to rheology.csv at the end."""
 
@@ -282,10 +288,7 @@ class McapObserverConfig(_ObserverBase):
 
     @model_validator(mode="after")
     def _finer(self) -> McapObserverConfig:
-        if self.scalars_every is not None and self.scalars_every > self.every:
-            raise ValueError(
-                f"scalars_every ({self.scalars_every}) must not exceed every ({self.every})"
-            )
+        _check_finer(self.scalars_every, self.every)
         return self
 
 
@@ -302,10 +305,7 @@ class RerunObserverConfig(_ObserverBase):
 
     @model_validator(mode="after")
     def _finer(self) -> RerunObserverConfig:
-        if self.scalars_every is not None and self.scalars_every > self.every:
-            raise ValueError(
-                f"scalars_every ({self.scalars_every}) must not exceed every ({self.every})"
-            )
+        _check_finer(self.scalars_every, self.every)
         return self
 
 
