@@ -6,15 +6,13 @@ on any network; ``docs/loops.md`` explains the rule and the methods.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from analysis.loops import METHODS, LoopDecomposition, decompose
-from framework.observer import Observer
 from framework.snapshot import Snapshot
 from framework.units import STRESS_TO_SIGMA0
 from observers.log_records import loop_record, records_as_arrays
+from observers.recorder import Recorder
 
 __all__ = ["Loops", "loop_stresses"]
 
@@ -72,7 +70,7 @@ def loop_stresses(
     return stresses
 
 
-class Loops(Observer):
+class Loops(Recorder):
     """Loop decomposition of the frictional contact network at every sample.
 
     At each sample the frictional contacts of the snapshot (``contacts.frictional``,
@@ -127,7 +125,6 @@ class Loops(Observer):
             raise ValueError(f"max_order must be at least 3 (the shortest loop), got {max_order}")
         self.max_order = int(max_order)
         self.method = method
-        self.records: list[dict[str, float]] = []
 
     def on_sample(self, snapshot: Snapshot) -> None:
         """Decompose the frictional network, publish it as ``"loops"`` and record it."""
@@ -146,21 +143,7 @@ class Loops(Observer):
         stresses = loop_stresses(decomposition, separation, force, snapshot.stress_volume)
         self.publish(snapshot, "loops", decomposition)
         self.publish(snapshot, "loop_stresses", stresses)
-        record: dict[str, float] = {
-            "step": snapshot.step,
-            "strain": snapshot.strain,
-            "time": snapshot.time,
-        }
-        record.update(loop_record(decomposition, stresses))
-        self.records.append(record)
-
-    def state_dict(self) -> dict[str, Any]:
-        """The records so far (kept in checkpoints)."""
-        return {"records": self.records}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore the records of a checkpoint."""
-        self.records = [dict(r) for r in state.get("records", [])]
+        self.append_record(snapshot, loop_record(decomposition, stresses))
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         """Return the records as one array per key (one entry per sample, in order).

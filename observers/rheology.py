@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
 import numpy as np
 
 from framework.observables import COUNT_SCALARS
-from framework.observer import Observer, RunContext, RunSummary
+from framework.observer import RunContext, RunSummary
 from framework.snapshot import Snapshot
+from observers.recorder import Recorder
 
 
-class Rheology(Observer):
+class Rheology(Recorder):
     """Record every scalar of :attr:`Snapshot.scalars` at each sample.
 
     The keys are documented in :mod:`framework.observables` (eta_r and its
@@ -41,7 +42,6 @@ class Rheology(Observer):
 
     def __init__(self, every: float = 0.1, at_start: bool = False) -> None:
         super().__init__(every, at_start)
-        self.records: list[dict[str, float]] = []
         self.csv_path: Path | None = None
         self._file: IO[str] | None = None
         self._columns: list[str] = []
@@ -89,14 +89,6 @@ class Rheology(Observer):
         if self._file is not None:
             self._file.close()
             self._file = None
-
-    def state_dict(self) -> dict[str, Any]:
-        """The records so far (kept in checkpoints)."""
-        return {"records": self.records}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore the records of a checkpoint."""
-        self.records = [dict(r) for r in state.get("records", [])]
 
     def columns(self) -> dict[str, np.ndarray]:
         """The records as one array per scalar (NaN where a sample lacks a key)."""

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from analysis.rigidity import MODELS, NETWORKS, contact_network, rigid_clusters
-from framework.observer import Observer
 from framework.snapshot import Snapshot
 from observers.log_records import records_as_arrays
+from observers.recorder import Recorder
 
 __all__ = ["Rigidity"]
 
@@ -26,7 +24,7 @@ RECORD_KEYS = (
 _INTEGER_KEYS = {"step", "rigid_clusters", "floppy_modes", "rigid_independent", "rigid_redundant"}
 
 
-class Rigidity(Observer):
+class Rigidity(Recorder):
     """Pebble-game rigidity of the contact network at every sample.
 
     The network is the one the :class:`~observers.loops.Loops` observer reads: the
@@ -84,7 +82,6 @@ class Rigidity(Observer):
         self.model = model
         self.network = network
         self.min_size = int(min_size)
-        self.records: list[dict[str, float]] = []
 
     def on_sample(self, snapshot: Snapshot) -> None:
         """Decompose the network, publish it as ``"rigidity"`` and record its statistics."""
@@ -95,21 +92,7 @@ class Rigidity(Observer):
             snapshot.n_particles, edges, sticking, model=self.model, min_size=self.min_size
         )
         self.publish(snapshot, "rigidity", decomposition)
-        record: dict[str, float] = {
-            "step": snapshot.step,
-            "strain": snapshot.strain,
-            "time": snapshot.time,
-        }
-        record.update(decomposition.record())
-        self.records.append(record)
-
-    def state_dict(self) -> dict[str, Any]:
-        """The records so far (kept in checkpoints)."""
-        return {"records": self.records}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore the records of a checkpoint."""
-        self.records = [dict(r) for r in state.get("records", [])]
+        self.append_record(snapshot, decomposition.record())
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         """The records as one array per key (one entry per sample, in order).
