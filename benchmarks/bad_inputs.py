@@ -108,6 +108,16 @@ def listing(folder: Path) -> str:
     return ", ".join(sorted(p.name for p in folder.iterdir())) or "(empty folder)"
 
 
+def refusal(result: subprocess.CompletedProcess, folder: Path) -> Outcome:
+    """The outcome of a command that must refuse its input: exit 2, one line, no ``out`` folder."""
+    return Outcome(
+        result.returncode,
+        first_line(result.stderr),
+        listing(folder / "out"),
+        clean_error(result, folder),
+    )
+
+
 def bad_scene(text: str | bytes, *extra: str) -> Callable[[Path], Outcome]:
     """A scene file that `run` must refuse with exit 2 and no folder."""
 
@@ -115,12 +125,7 @@ def bad_scene(text: str | bytes, *extra: str) -> Callable[[Path], Outcome]:
         path = folder / "scene.yaml"
         path.write_bytes(text.encode() if isinstance(text, str) else text)
         result = run(folder, "run", str(path), "--out", "out", "--no-progress", *extra)
-        return Outcome(
-            result.returncode,
-            first_line(result.stderr),
-            listing(folder / "out"),
-            clean_error(result, folder),
-        )
+        return refusal(result, folder)
 
     return case
 
@@ -276,12 +281,7 @@ def set_on_run(setting: str) -> Callable[[Path], Outcome]:
     def case(folder: Path) -> Outcome:
         scene = scene_file(folder)
         result = run(folder, "run", str(scene), "--out", "out", "--set", setting)
-        return Outcome(
-            result.returncode,
-            first_line(result.stderr),
-            listing(folder / "out"),
-            clean_error(result, folder),
-        )
+        return refusal(result, folder)
 
     return case
 
@@ -337,12 +337,7 @@ def sweep_text(text: str) -> Callable[[Path], Outcome]:
         path = folder / "sweep.yaml"
         path.write_text(text)
         result = run(folder, "sweep", str(path), "--out", "out", "--no-progress")
-        return Outcome(
-            result.returncode,
-            first_line(result.stderr),
-            listing(folder / "out"),
-            clean_error(result, folder),
-        )
+        return refusal(result, folder)
 
     return case
 
