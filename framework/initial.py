@@ -849,6 +849,14 @@ def _parse_lfdem_header(path: Path, names_line: str, values_line: str) -> dict[s
     return header
 
 
+def _species_sizes(path: Path, header: dict[str, float]) -> tuple[int, int]:
+    """``np1`` and ``np2`` of an LF_DEM header [particles]; refused unless they are counts."""
+    counts = (header["np1"], header["np2"])
+    if any(not math.isfinite(c) or c != int(c) or c < 0 for c in counts):
+        raise ConfigurationFileError(f"{path}: np1 = {counts[0]}, np2 = {counts[1]} are not counts")
+    return int(counts[0]), int(counts[1])
+
+
 def _table_problem(path: Path) -> str:
     """Where and why the particle table of an LF_DEM file cannot be read (the first bad line)."""
     with open(path, encoding="ascii", errors="replace") as source:
@@ -909,10 +917,7 @@ def configuration_size(path: str | os.PathLike[str]) -> int:
         except (OSError, ValueError, IndexError, zipfile.BadZipFile) as error:
             raise ConfigurationFileError(f"{path}: not a readable .npz file ({error})") from None
     header = _parse_lfdem_header(path, lines[0], lines[1] if len(lines) > 1 else "")
-    counts = (header["np1"], header["np2"])
-    if any(not math.isfinite(c) or c != int(c) or c < 0 for c in counts):
-        raise ConfigurationFileError(f"{path}: np1 = {counts[0]}, np2 = {counts[1]} are not counts")
-    return int(counts[0]) + int(counts[1])
+    return sum(_species_sizes(path, header))
 
 
 def read_lfdem_configuration(path: str | os.PathLike[str]) -> Packing:
@@ -967,10 +972,7 @@ def read_lfdem_configuration(path: str | os.PathLike[str]) -> Packing:
                 f"{path}: Lees-Edwards displacement {key} = {header[key]} is not 0; a "
                 "Packing is an unsheared box (offset 0)"
             )
-    n_first, n_second = header["np1"], header["np2"]
-    if any(not math.isfinite(c) or c != int(c) or c < 0 for c in (n_first, n_second)):
-        raise ConfigurationFileError(f"{path}: np1 = {n_first}, np2 = {n_second} are not counts")
-    n_first, n_second = int(n_first), int(n_second)
+    n_first, n_second = _species_sizes(path, header)
     n = n_first + n_second
     if table.shape[0] != n or (n > 0 and table.shape[1] < 4):
         raise ConfigurationFileError(
