@@ -31,6 +31,24 @@ def random_state(rng, n=120, area_fraction=0.6, size_ratio=1.4):
     return make_state(positions, radii, side, side, offset=rng.uniform(0, side))
 
 
+def clm_models(kn: float, lubricated: bool = False) -> list[dict]:
+    """The ``models`` of a frictional test scene: Stokes drag and CLM springs (mu = 1).
+
+    ``kn`` is the normal stiffness [F0/a] (kt defaults to kn/2); ``lubricated`` adds
+    lubrication and a contact dashpot (relaxation time 1e-3 [1/gd0]). A new list at
+    each call, so that a test may change its copy.
+    """
+    spring = {
+        "type": "linear_spring_contact",
+        "kn": kn,
+        "friction": {"type": "critical_load", "mu": 1.0},
+    }
+    if not lubricated:
+        return [{"type": "stokes_drag"}, spring]
+    spring["dashpot"] = {"relaxation_time": 1e-3}
+    return [{"type": "stokes_drag"}, {"type": "lubrication"}, spring]
+
+
 CONTACT_ONLY = Path(__file__).resolve().parents[1] / "configs" / "tests" / "contact_only.yaml"
 
 

@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 
 import pytest
+from helpers import clm_models
 
 from framework.config import parse_scene
 from framework.observables import SCALAR_COLUMNS, STRESS_PARTS, Column
@@ -30,16 +31,7 @@ SCENE = {
     "seed": 2,
     "particles": {"n": 60, "area_fraction": 0.82},
     "control": {"type": "stress", "stress": 10.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {"type": "lubrication"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 2000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-            "dashpot": {"relaxation_time": 1.0e-3},
-        },
-    ],
+    "models": clm_models(kn=2000.0, lubricated=True),
     "integrator": {"springs": "implicit"},
     "stress": {"einstein": "consistent"},
     "run": {"strain": 0.02},

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers import clm_models
 
 from framework.config import dump_scene, load_scene, parse_scene
 from framework.errors import ConfigError
@@ -24,14 +25,7 @@ BASE = {
     "seed": 1,
     "particles": {"n": 40, "area_fraction": 0.7},
     "control": {"type": "stress", "stress": 5.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 1000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-        },
-    ],
+    "models": clm_models(kn=1000.0),
     "run": {"strain": 0.01},
     "observers": [{"type": "rheology", "every": 0.005}],
 }

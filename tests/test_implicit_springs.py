@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import make_state
+from helpers import clm_models, make_state
 
 from framework.config import load_scene, parse_scene
 from framework.control import RateControl, StressControl
@@ -287,16 +287,7 @@ SCENE = {
     "seed": 4,
     "particles": {"n": 30, "area_fraction": 0.78},
     "control": {"type": "stress", "stress": 5.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {"type": "lubrication"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 2000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-            "dashpot": {"relaxation_time": 1e-3},
-        },
-    ],
+    "models": clm_models(kn=2000.0, lubricated=True),
     "integrator": {"springs": "implicit"},
     "run": {"strain": 0.05},
     "observers": [{"type": "rheology", "every": 0.01}],

@@ -15,6 +15,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from helpers import clm_models
 
 from framework.checkpoint import read_checkpoint
 from framework.jamming import JamCriterion, JamDetector
@@ -29,14 +30,7 @@ SCENE = {
     "seed": 1,
     "particles": {"n": 40, "area_fraction": 0.7},
     "control": {"type": "stress", "stress": 5.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 1000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-        },
-    ],
+    "models": clm_models(kn=1000.0),
     # every state with eta_r > 1.01 advances less than 0.005 in T = 0.005 * 1.01 / 5
     "run": {"strain": 0.05, "jam_viscosity": 1.01, "jam_strain": 0.005},
     "observers": [{"type": "rheology", "every": 0.005}, {"type": "mcap", "every": 0.005}],

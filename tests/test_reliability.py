@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers import clm_models
 
 from framework.checkpoint import read_checkpoint
 from observers.checkpoint_writer import CheckpointWriter
@@ -23,16 +24,7 @@ SCENE = {
     "seed": 5,
     "particles": {"n": 40, "area_fraction": 0.75},
     "control": {"type": "stress", "stress": 5.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {"type": "lubrication"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 1000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-            "dashpot": {"relaxation_time": 1e-3},
-        },
-    ],
+    "models": clm_models(kn=1000.0, lubricated=True),
     "run": {"strain": 0.06},
     "observers": [
         {"type": "rheology", "every": 0.005},

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers import clm_models
 
 from framework.checkpoint import read_checkpoint
 from framework.config import load_scene
@@ -41,14 +42,7 @@ TINY_SCENE = {
     "seed": 2,
     "particles": {"n": 40, "area_fraction": 0.78},
     "control": {"type": "stress", "stress": 10.0},
-    "models": [
-        {"type": "stokes_drag"},
-        {
-            "type": "linear_spring_contact",
-            "kn": 2000.0,
-            "friction": {"type": "critical_load", "mu": 1.0},
-        },
-    ],
+    "models": clm_models(kn=2000.0),
     "run": {"strain": 0.02},
     "observers": [{"type": "rheology", "every": 0.002}, {"type": "loops", "every": 0.002}],
 }
