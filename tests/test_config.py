@@ -248,3 +248,13 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
     changed = parse_scene({**BASE, "observers": observers})
     assert scene_identity(changed)["observers"][1]["scalars_every"] == 0.01
     assert identity_text(changed) != identity_text(scene)
+
+
+@pytest.mark.parametrize("logger", ["mcap", "rerun"])
+def test_a_logger_refuses_scalars_coarser_than_its_samples(logger):
+    scene = {**copy.deepcopy(BASE), "observers": [{"type": logger, "every": 0.1,
+                                                   "scalars_every": 0.2}]}  # fmt: skip
+    with pytest.raises(ConfigError, match=r"scalars_every \(0.2\) must not exceed every \(0.1\)"):
+        parse_scene(scene)
+    scene["observers"][0]["scalars_every"] = 0.01
+    assert parse_scene(scene).observers[0].scalars_every == 0.01

@@ -21,6 +21,7 @@ from framework.initial import (
     JammingError,
     Packing,
     bidisperse_radii,
+    configuration_size,
     load_configuration,
     load_packing,
     minimum_surface_gap,
@@ -270,6 +271,32 @@ def small_lfdem_values(vf: float | None = None) -> tuple[str, list[str]]:
     vf = area / side**2 if vf is None else vf
     header = f"1 1 {vf!r} {side} 0 {side} 0.1 0.1 0"
     return header, ["1 0 2 1", "5 0 6 1.4"]
+
+
+@pytest.mark.parametrize("counts", ["1.5 0.5", "-1 3", "2 0.25"])
+def test_lfdem_species_counts_must_be_counts(tmp_path, counts):
+    # both the header-only size and the full read refuse np1 / np2 that are not
+    # non-negative integers, with the same message
+    header, rows = small_lfdem_values()
+    path = write_text(tmp_path / "counts.dat", counts + header[3:], rows)
+    for read in (configuration_size, read_lfdem_configuration):
+        with pytest.raises(ConfigurationFileError, match="are not counts"):
+            read(path)
+
+
+def test_configuration_size_reads_the_header_alone(tmp_path, packing_078):
+    lfdem = tmp_path / "p.dat"
+    write_lfdem_configuration(lfdem, packing_078)
+    native = tmp_path / "p.npz"
+    save_packing(native, packing_078)
+    n = len(packing_078.radii)
+    assert configuration_size(lfdem) == configuration_size(native) == n
+    # a table cut short still has its header's size (the table is not read)
+    text = lfdem.read_text().splitlines()
+    lfdem.write_text("\n".join(text[:5]) + "\n")
+    assert configuration_size(lfdem) == n
+    with pytest.raises(ConfigurationFileError, match="not found"):
+        configuration_size(tmp_path / "missing.dat")
 
 
 def test_lfdem_3d_file_is_refused(tmp_path):
