@@ -664,3 +664,27 @@ def test_ctrl_c_cancels_the_points_on_an_external_scheduler(tmp_path, cluster, m
         checkpoint = read_checkpoint(folder)
         assert checkpoint.header["status"] == "interrupted" and checkpoint.strain < 3.0
         assert not (folder / "done.json").exists()
+
+
+def test_local_workers_share_out_the_solver_threads(monkeypatch):
+    # PARDISO threads from N = 8000 on: two workers on this machine's cores must not
+    # each take all of them; a user's MKL_NUM_THREADS wins
+    import os
+
+    from workflows.sweep.driver import _connect, solver_thread_environment
+
+    monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 8)
+    assert solver_thread_environment(2) == {"MKL_NUM_THREADS": "4"}
+    assert solver_thread_environment(16) == {"MKL_NUM_THREADS": "1"}
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")
+    assert solver_thread_environment(2) == {"MKL_NUM_THREADS": "3"}
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.delenv("MKL_NUM_THREADS")
+    client, cluster = _connect(None, 2, None)
+    try:
+        seen = client.run(lambda: os.environ.get("MKL_NUM_THREADS"))
+    finally:
+        client.close()
+        cluster.close()
+    assert sorted(seen.values()) == ["1", "1"]

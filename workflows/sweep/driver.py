@@ -194,6 +194,18 @@ class _Progress:
         self.write("\n".join(lines))
 
 
+def solver_thread_environment(workers: int) -> dict[str, str]:
+    """Environment of a local worker process: MKL's threads shared out among the workers.
+
+    The PARDISO backend (``run.solver: pardiso``) uses MKL's threads from N = 8000 on,
+    one per core by default, so several workers on one machine would oversubscribe its
+    cores: each gets ``cores // workers`` (at least 1) unless ``MKL_NUM_THREADS`` is set.
+    """
+    if "MKL_NUM_THREADS" in os.environ:
+        return {"MKL_NUM_THREADS": os.environ["MKL_NUM_THREADS"]}
+    return {"MKL_NUM_THREADS": str(max(1, (os.cpu_count() or 1) // workers))}
+
+
 def _connect(
     client: Client | str | None, workers: int | None, stream: IO[str] | None
 ) -> tuple[Client, Any]:
@@ -217,7 +229,11 @@ def _connect(
         # warns when another cluster has that port; it then takes a free one
         warnings.filterwarnings("ignore", message="Port .* is already in use")
         cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=count,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            env=solver_thread_environment(count),
         )
     if stream is not None:
         print(f"loopdem sweep: local Dask cluster with {count} worker process(es)", file=stream)
