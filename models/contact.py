@@ -28,6 +28,7 @@ from models.contact_kernels import (
     carry_over_contacts,
     dashpot_blocks,
     pair_block_forces,
+    pair_block_stresses,
     relative_tangential_velocity,
     spring_forces,
 )
@@ -222,21 +223,21 @@ class LinearSpringContact(ContactModel):
 
     def induced_stress(self, evaluation: Evaluation, velocity: np.ndarray) -> np.ndarray:
         """Stress sum x F [F0 a] of the contacts' R_FU blocks for non-affine ``velocity``."""
+        return self.induced_stresses(evaluation, velocity[:, :, None])[0]
+
+    def induced_stresses(self, evaluation: Evaluation, velocities: np.ndarray) -> np.ndarray:
+        """:meth:`induced_stress` of every column of ``velocities`` [F0 a], in one pass."""
         forces = self.forces(evaluation)
         if forces.resistance_blocks is None:
-            return np.zeros((2, 2))
+            return np.zeros((velocities.shape[2], 2, 2))
         pairs, index = evaluation.pairs, forces.pair_index
-        _, _, stress = pair_block_forces(
+        return pair_block_stresses(
             pairs.i[index],
             pairs.j[index],
             pairs.separation[index],
             forces.resistance_blocks,
-            velocity,
-            0.0,
-            False,
-            evaluation.state.n_particles,
+            np.ascontiguousarray(velocities),
         )
-        return stress
 
     def total_force_on_i(self, evaluation: Evaluation, motion: Motion) -> np.ndarray:
         """Contact force on i from j at the full velocities [F0].

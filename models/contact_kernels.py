@@ -345,6 +345,49 @@ def pair_block_forces(
 
 
 @njit(cache=True)
+def pair_block_stresses(
+    i: np.ndarray,
+    j: np.ndarray,
+    separation: np.ndarray,
+    blocks: np.ndarray,
+    velocities: np.ndarray,
+) -> np.ndarray:
+    """The xF stress sums of pair blocks for several non-affine velocity fields at once.
+
+    For each column ``s`` of ``velocities`` (N, 3, S) [a gd0, gd0] the stress [F0 a] of
+    :func:`pair_block_forces` with ``affine=False``: the same products and sums in the
+    same pair order, so each column is that function's stress bit for bit, in one
+    pass over the pairs and with the force on i only (the rows the stress needs).
+
+    Returns
+    -------
+    (S, 2, 2) float array
+    """
+    columns = velocities.shape[2]
+    stress = np.zeros((columns, 2, 2))
+    u = np.empty(6)
+    for c in range(len(i)):
+        a, b = i[c], j[c]
+        rx, ry = separation[c, 0], separation[c, 1]
+        for s in range(columns):
+            for k in range(3):
+                u[k] = velocities[a, k, s]
+                u[3 + k] = velocities[b, k, s]
+            fx = 0.0
+            fy = 0.0
+            for col in range(6):
+                fx -= blocks[c, 0, col] * u[col]
+            for col in range(6):
+                fy -= blocks[c, 1, col] * u[col]
+            stress[s, 0, 0] += rx * fx
+            stress[s, 0, 1] += 0.5 * (rx * fy + ry * fx)
+            stress[s, 1, 1] += ry * fy
+    for s in range(columns):
+        stress[s, 1, 0] = stress[s, 0, 1]
+    return stress
+
+
+@njit(cache=True)
 def carry_over_contacts(
     old_keys: np.ndarray,
     old_stretch: np.ndarray,

@@ -219,3 +219,26 @@ def test_frictionless_scene_carries_no_tangential_state(rng):
     assert sim.state.contacts.stretch is None
     assert len(sim.state.contacts) > 0
     assert sim.tangential_velocity() is None
+
+
+def test_the_stresses_of_several_fields_are_those_of_one_pass_each_bit_for_bit():
+    # the contact stress of all forcing sources in one pass over the contacts
+    # (pair_block_stresses) must be, column by column, the stress of the per-field
+    # kernel pair_block_forces (the same products in the same order), so that the
+    # engine's trajectories do not change
+    from models.contact_kernels import pair_block_forces, pair_block_stresses
+
+    rng = np.random.default_rng(11)
+    n, m, columns = 40, 90, 4
+    i = rng.integers(0, n - 1, m)
+    j = rng.integers(i + 1, n)
+    separation = rng.normal(size=(m, 2))
+    blocks = rng.normal(size=(m, 6, 6))
+    velocities = rng.normal(size=(n, 3, columns))
+    stresses = pair_block_stresses(i, j, separation, blocks, velocities)
+    for s in range(columns):
+        field = np.ascontiguousarray(velocities[:, :, s])
+        expected = pair_block_forces(i, j, separation, blocks, field, 0.0, False, n)[2]
+        assert np.array_equal(stresses[s], expected), s
+    assert stresses.shape == (columns, 2, 2)
+    assert not np.array_equal(stresses[0], stresses[1])
