@@ -368,6 +368,37 @@ def test_committed_store_lets_a_fresh_folder_skip_the_finished_points(tmp_path, 
     assert (store / "other.csv").is_file()
 
 
+def test_a_point_stored_by_another_sweep_meanwhile_is_not_run_again(tmp_path, client, monkeypatch):
+    """Two sweeps that share points and a store (the phi and mu sweeps share mu = 1).
+
+    The second sweep starts before the first has stored the shared point: its start-up
+    lookup misses it (patched here in the driver process only), and the task, when a
+    worker takes it up, finds it in the store by its scene hash and returns the stored
+    row under its own id instead of running the point again.
+    """
+    import workflows.sweep.driver as driver
+
+    store = tmp_path / "store"
+    first = run_sweep(
+        tiny_sweep(store=str(store), grid={"control.stress": [3.0]}), tmp_path / "one",
+        client=client, progress=False,
+    )  # fmt: skip
+    assert len(first.completed) == 1
+    monkeypatch.setattr(driver.sweep_store, "lookup", lambda *args, **kwargs: None)
+    other = run_sweep(
+        tiny_sweep(name="other", store=str(store), grid={"seed": [2], "control.stress": [3.0]}),
+        tmp_path / "two", client=client, progress=False,
+    )  # fmt: skip
+    assert not other.completed and other.skipped == [f"seed2_stress3-{first.completed[0][-8:]}"]
+    folder = tmp_path / "two" / "points" / other.skipped[0]
+    assert not (folder / "series.npz").exists()  # not run
+    row = read_table(tmp_path / "two")
+    assert list(row["point_id"]) == other.skipped
+    assert row["eta_steady_mean"][0] == read_table(tmp_path / "one")["eta_steady_mean"][0]
+    # and not copied into the store a second time under the other id
+    assert not (store / "points" / f"{other.skipped[0]}.json").exists()
+
+
 def test_implicit_spring_points_report_progress_through_dask(tmp_path, client, capsys):
     # a point with implicit springs runs through the Dask workers with progress events
     # (their clocks are plain floats: tests/test_implicit_springs.py)

@@ -29,8 +29,8 @@ from framework.scene_hash import point_hash
 from workflows.progress import format_duration
 from workflows.sweep import store as sweep_store
 from workflows.sweep.points import SweepPoint, expand
-from workflows.sweep.spec import AnalysisConfig, SweepConfig, load_sweep
-from workflows.sweep.table import failed_row, row_from_records, write_table
+from workflows.sweep.spec import SweepConfig, load_sweep
+from workflows.sweep.table import failed_row, write_table
 from workflows.sweep.worker import DONE_FILE, PointTask, is_done, run_point, stored_row
 
 if TYPE_CHECKING:
@@ -67,17 +67,6 @@ class SweepResult:
     errors: dict[str, str] = field(default_factory=dict)
     table: Path | None = None
     wall_s: float = 0.0
-
-
-def _kept_row(kept: sweep_store.StoredPoint, point: SweepPoint, analysis: AnalysisConfig) -> dict:
-    """The row of a point from the store: recomputed from its records when they were kept."""
-    if kept.series is None:
-        return dict(kept.record["row"])
-    values = {**point.values, **point.derived}
-    return row_from_records(
-        kept.series, kept.record.get("done", {}), point.scene, analysis.transient,
-        analysis.blocks, values, point.id,
-    )  # fmt: skip
 
 
 def _update_store(
@@ -306,7 +295,13 @@ def run_sweep(
             else sweep_store.lookup(sweep.store, point.id, point_hash(point.scene), point_walltime)
         )
         if kept is not None:
-            rows[point.id] = _kept_row(kept, point, sweep.analysis)
+            rows[point.id] = kept.row(
+                point.scene,
+                sweep.analysis.transient,
+                sweep.analysis.blocks,
+                {**point.values, **point.derived},
+                point.id,
+            )
             result.skipped.append(point.id)
             stored.add(point.id)
             continue
@@ -347,6 +342,7 @@ def run_sweep(
             progress_interval,
             stream,
             rows,
+            stored,
             result,
             partial_table,
             point_walltime,
@@ -377,6 +373,7 @@ def _run_pending(
     interval: float,
     stream: IO[str] | None,
     rows: dict[str, dict[str, Any]],
+    stored: set[str],
     result: SweepResult,
     on_row: Callable[[], None],
     walltime: float | None,
@@ -404,6 +401,7 @@ def _run_pending(
                 topic=topic if stream is not None else None,
                 walltime=walltime,
                 cancel_event=cancel.name,
+                store=None if sweep.store is None else str(sweep.store),
             )
             future = dask_client.submit(
                 run_point, task, key=f"loopdem-{point.id}-{time.time_ns()}", pure=False
@@ -430,7 +428,11 @@ def _run_pending(
                     (out / "points" / point.id / "error.txt").write_text(
                         f"the task failed outside the run: {outcome['error']}\n"
                     )
-                if outcome["status"] == "completed":
+                if outcome["status"] == "completed" and outcome.get("from_store"):
+                    rows[point.id] = outcome["row"]  # another sweep stored it meanwhile
+                    result.skipped.append(point.id)
+                    stored.add(point.id)
+                elif outcome["status"] == "completed":
                     rows[point.id] = outcome["row"]
                     result.completed.append(point.id)
                 elif outcome["status"] == "cancelled":

@@ -14,7 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from framework.config import SceneConfig
 from framework.json_data import jsonable
+from workflows.sweep.table import row_from_records
 
 #: the per-point files copied from a point folder into the store
 STORED_FILES = ("series.npz", "snapshot.npz")
@@ -34,6 +36,24 @@ class StoredPoint:
 
     record: dict[str, Any]
     series: Path | None
+
+    def row(
+        self,
+        scene: SceneConfig,
+        transient: float,
+        blocks: int,
+        values: dict[str, Any],
+        point_id: str,
+    ) -> dict[str, Any]:
+        """The point's results-table row under this sweep's analysis and id.
+
+        Recomputed from the stored records when they were kept (so a changed
+        ``analysis`` or another sweep's id gives this sweep's row); else the stored row.
+        """
+        if self.series is None:
+            return dict(self.record["row"])
+        done = self.record.get("done", {})
+        return row_from_records(self.series, done, scene, transient, blocks, values, point_id)
 
 
 def lookup(

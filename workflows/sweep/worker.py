@@ -33,6 +33,7 @@ from observers.rigidity import Rigidity
 from workflows.build import build_simulation
 from workflows.run_folder import LOCK_NAME, RunLock
 from workflows.runner import attach_checkpoints
+from workflows.sweep import store as sweep_store
 from workflows.sweep.table import mark_jammed, point_row, row_from_records
 
 if TYPE_CHECKING:
@@ -72,6 +73,9 @@ class PointTask:
         is averaged over the strain it reached (``truncated`` in its row).
     cancel_event : str or None
         Name of the Dask ``Event`` the client sets to stop the running points.
+    store : str or None
+        The sweep's store: a point another sweep (or another driver) has stored
+        since this sweep started is taken from there instead of run again.
     """
 
     point_id: str
@@ -84,6 +88,7 @@ class PointTask:
     topic: str | None = None
     walltime: float | None = None
     cancel_event: str | None = None
+    store: str | None = None
 
 
 class _ProgressReporter(Observer):
@@ -240,7 +245,9 @@ def run_point(task: PointTask) -> dict[str, Any]:
     """Run one sweep point in its folder; the function each Dask task calls.
 
     The point holds its folder's lock (:class:`workflows.run_folder.RunLock`) while
-    it works. A folder whose ``done.json`` belongs to this scene is finished: its
+    it works. A point that the sweep's store holds for this scene (stored by another
+    sweep or driver after this sweep started) is not run: its stored row is returned,
+    marked ``from_store``. A folder whose ``done.json`` belongs to this scene is finished: its
     stored row is returned as it is (Dask recomputes a task whose result was lost
     with its worker). Otherwise the folder is emptied (but for ``scene.yaml``), the
     scene is built with the folder as its output directory (so its observers write
@@ -280,6 +287,13 @@ def run_point(task: PointTask) -> dict[str, Any]:
         wall = time.perf_counter() - started
         return {"point_id": task.point_id, "status": "failed", "error": str(error), "wall_s": wall}
     try:
+        kept = None
+        if task.store is not None:
+            digest = point_hash(scene)
+            kept = sweep_store.lookup(Path(task.store), task.point_id, digest, task.walltime)
+        if kept is not None:
+            row = kept.row(scene, task.transient, task.blocks, task.values, task.point_id)
+            return {**_completed(task, row), "from_store": True, "wall_s": 0.0}
         if is_done(folder, scene, task.walltime):
             row = stored_row(folder, scene, task.transient, task.blocks, task.values, task.point_id)
             return _completed(task, row)
