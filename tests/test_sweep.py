@@ -697,6 +697,40 @@ def test_ctrl_c_cancels_the_points_on_an_external_scheduler(tmp_path, cluster, m
         assert not (folder / "done.json").exists()
 
 
+def test_sigterm_stops_a_sweep_like_ctrl_c_with_exit_143(tmp_path, cluster, monkeypatch, capsys):
+    """A batch system's SIGTERM to ``loopdem sweep``: the points are cancelled, exit 143."""
+    import os
+    import signal
+
+    import distributed
+
+    from workflows.cli import main
+
+    path = tmp_path / "sweep.yaml"
+    sweep = tiny_sweep(grid={"control.stress": [3.0, 10.0]}, set={"run.strain": 3.0})
+    path.write_text(yaml.safe_dump(sweep.model_dump(mode="json")))
+    out = tmp_path / "sweep"
+    real_wait = distributed.wait
+
+    def terminated_wait(*args, **kwargs):
+        if any((folder / "rheology.csv").exists() for folder in (out / "points").iterdir()):
+            os.kill(os.getpid(), signal.SIGTERM)  # the handler raises here
+        return real_wait(*args, **kwargs)
+
+    monkeypatch.setattr(distributed, "wait", terminated_wait)
+    before = signal.getsignal(signal.SIGTERM)
+    code = main(["sweep", str(path), "--out", str(out), "--scheduler",
+                 cluster.scheduler_address, "--no-progress"])  # fmt: skip
+    assert code == 143
+    assert "sweep terminated (SIGTERM)" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is before  # the handler is the command's only
+    assert not any((folder / "done.json").exists() for folder in (out / "points").iterdir())
+    deadline = time.monotonic() + 60
+    while cluster.scheduler.tasks and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not cluster.scheduler.tasks  # nothing queued or running is left
+
+
 def test_local_workers_share_out_the_solver_threads(monkeypatch):
     # PARDISO threads from N = 8000 on: two workers on this machine's cores must not
     # each take all of them; a user's MKL_NUM_THREADS wins

@@ -20,6 +20,7 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
 import traceback
 import warnings
@@ -39,6 +40,7 @@ from workflows.exit_codes import (
     EXIT_NUMERICAL,
     EXIT_OBSERVER,
     EXIT_SIGINT,
+    EXIT_SIGTERM,
 )
 
 
@@ -229,16 +231,35 @@ def command_sweep(args: argparse.Namespace) -> int:
         print(f"# {len(points)} point(s)")
         return 0
     out = Path(args.out) if args.out else Path("runs") / sweep.name
-    result = run_sweep(
-        Path(args.sweep),
-        out,
-        client=args.scheduler,
-        workers=args.workers,
-        progress=not args.no_progress,
-        progress_interval=args.progress_interval,
-        point_walltime=_point_walltime(args.point_walltime),
-    )
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        result = run_sweep(
+            Path(args.sweep),
+            out,
+            client=args.scheduler,
+            workers=args.workers,
+            progress=not args.no_progress,
+            progress_interval=args.progress_interval,
+            point_walltime=_point_walltime(args.point_walltime),
+        )
+    except SweepTerminated:
+        print(
+            f"loopdem: sweep terminated (SIGTERM); the points are cancelled and resume from "
+            f"their checkpoints: run the same command again to continue {out}",
+            file=sys.stderr,
+        )
+        return EXIT_SIGTERM
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return EXIT_NUMERICAL if result.failed else 0
+
+
+class SweepTerminated(KeyboardInterrupt):
+    """SIGTERM during a sweep: it takes the cancel path of Ctrl-C (what batch systems send)."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise SweepTerminated
 
 
 def _point_walltime(text: str | None) -> float | None:
