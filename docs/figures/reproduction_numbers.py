@@ -37,6 +37,8 @@ def curve(data, kind: str, value: float) -> np.ndarray:
 def thickening(data, kind: str, value: float) -> dict:
     """Largest d ln eta / d ln sigma between neighbouring stresses (>= 1: gd falls, DST)."""
     rows = curve(data, kind, value)
+    if len(rows) < 2:  # a sweep still running
+        return {"sigma": data.column("sigma")[rows].tolist(), "max_slope": math.nan}
     sigma = data.column("sigma")[rows]
     eta, err = data.column("eta_steady_mean")[rows], data.column("eta_steady_err")[rows]
     slopes = np.diff(np.log(eta)) / np.diff(np.log(sigma))
@@ -66,6 +68,8 @@ def at(data, kind: str, value: float, name: str, stresses) -> list:
         hit = np.flatnonzero(np.isclose(sigma, target))
         if hit.size:
             out.append([float(target), float(mean[hit[0]]), float(err[hit[0]])])
+        elif len(stresses) == 1:  # a sweep still running: no point there yet
+            out.append([float(target), math.nan, math.nan])
     return out
 
 
@@ -84,7 +88,8 @@ def highest_common(data, mu_low: float, mu_high: float) -> float:
         rows = curve(data, "mu", mu)
         finite = np.isfinite(data.column("n_3_mean")[rows])
         values.append(set(data.column("sigma")[rows][finite].tolist()))
-    return max(values[0] & values[1])
+    common = values[0] & values[1]
+    return max(common) if common else math.nan
 
 
 def subset(data: SweepData, keep: np.ndarray) -> SweepData:
@@ -130,6 +135,7 @@ def main(tables: list[Path] | None = None, out: Path | None = None) -> dict:
     n4 = {p: at(data, "phi", p, "n_4", [top])[0] for p in phis}
     # the densest packing with a value at the top stress (a point that jammed has none)
     flowing = [p for p in phis if math.isfinite(n3[p][1]) and math.isfinite(n4[p][1])]
+    flowing = flowing or [phis[0]]
     numbers["phi_growth_top"] = {
         "n_3": {f"{p:g}": n3[p][1:] for p in phis},
         "n_4": {f"{p:g}": n4[p][1:] for p in phis},
