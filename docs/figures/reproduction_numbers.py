@@ -27,11 +27,23 @@ TABLES = [HERE / "seed_phi-small_results.csv", HERE / "seed_mu-small_results.csv
 
 
 def curve(data, kind: str, value: float) -> np.ndarray:
-    """Row indices of one curve of a family, sorted by stress."""
+    """Row indices of the flowing points of one curve of a family, sorted by stress.
+
+    A jammed point (status ``jammed``) has no steady state: it is listed apart
+    (``jammed_points``), not on the curve.
+    """
     for _, v, rows in data.family(kind):
         if math.isclose(v, value):
-            return rows
+            return rows[~data.jammed[rows]]
     return np.array([], dtype=int)
+
+
+def jammed_points(data) -> list[dict]:
+    """phi, mu, sigma~ and the strain reached of every jammed point."""
+    return [
+        {name: float(data.column(name)[k]) for name in ("phi", "mu", "sigma", "strain_reached")}
+        for k in np.flatnonzero(data.jammed)
+    ]
 
 
 def thickening(data, kind: str, value: float) -> dict:
@@ -118,6 +130,7 @@ def main(tables: list[Path] | None = None, out: Path | None = None) -> dict:
     phis = [v for _, v, _ in data.family("phi")]
     mus = [v for _, v, _ in data.family("mu")]
     numbers: dict = {"top_stress": top, "n_particles": sorted(set(data.column("n_particles")))}
+    numbers["jammed_points"] = jammed_points(data)
     numbers["thickening_phi"] = {f"{p:g}": thickening(data, "phi", p) for p in phis}
     numbers["thickening_mu"] = {f"{m:g}": thickening(data, "mu", m) for m in mus}
     low = (0.1, 0.3, 1.0, 2.0)
