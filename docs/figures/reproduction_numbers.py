@@ -116,7 +116,9 @@ def subset(data: SweepData, keep: np.ndarray) -> SweepData:
 
 
 def ratio(a: list, b: list) -> list:
-    """Ratio of two [sigma, mean, err] entries and its propagated error."""
+    """Ratio of two [sigma, mean, err] entries and its propagated error (NaN over zero)."""
+    if not b[1]:
+        return [math.nan, math.nan]
     value = a[1] / b[1]
     error = value * math.hypot(a[2] / a[1], b[2] / b[1])
     return [value, error]
