@@ -596,9 +596,9 @@ def lubrication_coefficients(
 
 #: entries of a pair coefficient array that carry ``1/eps`` (the X families); the
 #: others carry ``ln(1/eps)``
-_INVERSE_GAP_ENTRY = np.zeros(N_PAIR_COEFFICIENTS, dtype=np.bool_)
-for _family in (XA11, XG11, XM11):
-    _INVERSE_GAP_ENTRY[_family : _family + 4] = True
+_INVERSE_GAP_ENTRY = np.array(
+    [k - k % 4 in (XA11, XG11, XM11) for k in range(N_PAIR_COEFFICIENTS)], dtype=np.bool_
+)
 
 #: radius pairs whose gap-free coefficients :func:`pair_prefactors` keeps (bidisperse: 4)
 PREFACTOR_CACHE_SIZE = 8
