@@ -93,11 +93,11 @@ def peak(data, kind: str, value: float, name: str) -> list:
     return [float(data.column("sigma")[rows][k]), float(mean[k])]
 
 
-def highest_common(data, mu_low: float, mu_high: float) -> float:
-    """Highest stress at which both frictions have a finite n_3."""
+def highest_common(data, kind: str, low: float, high: float) -> float:
+    """Highest stress at which both curves ``kind`` = low and high have a finite n_3."""
     values = []
-    for mu in (mu_low, mu_high):
-        rows = curve(data, "mu", mu)
+    for value in (low, high):
+        rows = curve(data, kind, value)
         finite = np.isfinite(data.column("n_3_mean")[rows])
         values.append(set(data.column("sigma")[rows][finite].tolist()))
     common = values[0] & values[1]
@@ -146,30 +146,27 @@ def main(tables: list[Path] | None = None, out: Path | None = None) -> dict:
     numbers["loops_low"] = {
         f"{p:g}": {name: at(data, "phi", p, name, low) for name in ("n_3", "n_4")} for p in phis
     }
-    n3 = {p: at(data, "phi", p, "n_3", [top])[0] for p in phis}
-    n4 = {p: at(data, "phi", p, "n_4", [top])[0] for p in phis}
-    # the densest packing with a value at the top stress (a point that jammed has none)
-    flowing = [p for p in phis if math.isfinite(n3[p][1]) and math.isfinite(n4[p][1])]
-    flowing = flowing or [phis[0]]
-    numbers["phi_growth_top"] = {
-        "n_3": {f"{p:g}": n3[p][1:] for p in phis},
-        "n_4": {f"{p:g}": n4[p][1:] for p in phis},
-        "compared": [flowing[0], flowing[-1]],
-        "n_3_ratio_last_first": ratio(n3[flowing[-1]], n3[flowing[0]]),
-        "n_4_ratio_last_first": ratio(n4[flowing[-1]], n4[flowing[0]]),
-    }
-    # the seed compares mu = 0.1 and 10 at the top stress; a state that did not flow long
-    # enough there has no value, so also at the highest stress where both have one
-    for label, stress in (("top", top), ("both", highest_common(data, mus[0], mus[-1]))):
-        m3 = {m: at(data, "mu", m, "n_3", [stress])[0] for m in mus}
-        m4 = {m: at(data, "mu", m, "n_4", [stress])[0] for m in mus}
-        numbers[f"mu_growth_{label}"] = {
-            "stress": stress,
-            "n_3": {f"{m:g}": m3[m][1:] for m in mus},
-            "n_4": {f"{m:g}": m4[m][1:] for m in mus},
-            "n_3_ratio_last_first": ratio(m3[mus[-1]], m3[mus[0]]),
-            "n_4_ratio_last_first": ratio(m4[mus[-1]], m4[mus[0]]),
-        }
+    # n_l at the top stress along phi (from the least to the densest packing that flowed
+    # there) and along mu (the seed compares mu = 0.1 and 10); a state that jammed has no
+    # value there, so each is also compared at the highest stress where both ends have one
+    for kind, values in (("phi", phis), ("mu", mus)):
+        n3 = {v: at(data, kind, v, "n_3", [top])[0] for v in values}
+        flowing = [v for v in values if math.isfinite(n3[v][1])] or values
+        ends = {"top": (flowing[0], flowing[-1], top)}
+        ends["both"] = (values[0], values[-1], highest_common(data, kind, values[0], values[-1]))
+        for label, (low, high, stress) in ends.items():
+            counts = {
+                name: {v: at(data, kind, v, name, [stress])[0] for v in values}
+                for name in ("n_3", "n_4")
+            }
+            numbers[f"{kind}_growth_{label}"] = {
+                "stress": stress,
+                "compared": [low, high],
+                **{name: {f"{v:g}": c[v][1:] for v in values} for name, c in counts.items()},
+                **{
+                    f"{name}_ratio_last_first": ratio(c[high], c[low]) for name, c in counts.items()
+                },
+            }
     numbers["collapse"] = collapse_measures(data)
     # the seed's fit leaves out weak friction (mu >= 0.3 in its conclusions)
     numbers["collapse_mu_ge_0.3"] = collapse_measures(subset(data, data.column("mu") >= 0.3))
