@@ -190,9 +190,11 @@ def test_sweep_files_shipped_with_the_project_expand():
     assert sizes == {
         "seed_mu": 60,
         "seed_mu-n500": 40,
+        "seed_mu-n2000": 40,
         "seed_mu-small": 24,
         "seed_phi": 48,
         "seed_phi-n500": 32,
+        "seed_phi-n2000": 32,
         "seed_phi-small": 32,
         "seed_mu-small-implicit": 3,
         "seed_phi-small-implicit": 5,

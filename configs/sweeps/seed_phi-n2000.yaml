@@ -1,0 +1,27 @@
+# The seed's phi sweep at the seed's scale, for a cluster: the grid and settings of
+# seed_phi-n500.yaml at N = 2000 over 40 strain units (the first 5 discarded, 10 blocks
+# of 3.5). About 1 core-hour per flowing point, many more for the thickened ones
+# (docs/reproduction.md, "Running the full seed"); every finished point is copied into
+# its own store, so an interrupted run resumes there:
+#   loopdem sweep configs/sweeps/seed_phi-n2000.yaml --out /scratch/me/seed_phi-n2000 --scheduler tcp://HOST:8786
+schema_version: 1
+name: seed_phi-n2000
+base: ../seed_base.yaml
+store: ../../docs/sweeps/seed-n2000
+set:
+  particles.n: 2000
+  run.strain: 40.0
+  integrator.springs: implicit
+  observers:
+    - {type: rheology, every: 0.1}
+    - {type: loops, every: 0.1, max_order: 8}
+    - {type: checkpoint, every: 1.0}
+grid:
+  particles.area_fraction: [0.76, 0.77, 0.78, 0.79]
+  control.stress: [0.1, 0.3, 1.0, 2.0, 5.0, 10.0, 30.0, 100.0]
+derived:
+  models.linear_spring_contact.kn: "max(1e3, 100 * {control.stress})"
+  models.linear_spring_contact.kt: "{models.linear_spring_contact.kn} / 2"
+analysis:
+  transient: 5.0
+  blocks: 10
