@@ -9,6 +9,7 @@ of its scene, and the figures drawn from a stored table.
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import shutil
@@ -497,6 +498,26 @@ def test_figures_from_a_stored_table(tmp_path, capsys):
     assert fits["n_3"]["x_j"] > fits["n_3"]["x_max"] and fits["n_3"]["alpha"] > 0
     assert fits["points_fitted"] >= 4
     assert "wrote" in capsys.readouterr().out
+
+
+def test_a_jammed_point_does_not_stretch_the_collapse_axes(tmp_path, monkeypatch):
+    """Fig. 9 leaves a jammed point out, so its viscosity must not set the eta_r axis."""
+    from workflows.figures import plots
+    from workflows.figures.fits import collapse_measures
+
+    rows = list(csv.DictReader((DATA / "sweep_results_small.csv").open()))
+    rows[-1].update(status="jammed", eta_steady_mean="1.2e6")
+    with (tmp_path / "results.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    data = load_results([tmp_path])
+    flowing = max(float(r["eta_steady_mean"]) for r in rows[:-1])
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    plots.figure_collapse(data, collapse_measures(data), tmp_path / "fig9.png")
+    for ax in figures[0].axes[:2]:
+        assert ax.get_ylim()[1] == pytest.approx(1.5 * flowing)
 
 
 def test_fits_that_cannot_be_made_are_null_in_fits_json(tmp_path):

@@ -192,8 +192,9 @@ def figure_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Pa
         right.errorbar(
             n3[rows], eta[rows], xerr=n3_err[rows], yerr=eta_err[rows], label=label, **style
         )
+    drawn = np.where(jammed, np.nan, eta)  # the axis spans the points drawn
     for ax, name, x in ((left, "Z_mu", z_mu), (right, "n_3", n3)):
-        _draw_fits(ax, measures.get(name, {}), x, eta)
+        _draw_fits(ax, measures.get(name, {}), x, drawn)
     entry = measures.get("n_3", {})
     if "x_j" in entry:
         gap = entry["x_j"] - n3
