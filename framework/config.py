@@ -196,8 +196,9 @@ class CheckpointScheduleConfig(_Strict):
 
     A checkpoint is written once ``strain_fraction`` of the run's length (strain,
     or time for a run given by ``time``) or ``wall_minutes`` of wall clock have
-    passed since the last one, whichever comes first; both are checked at the
-    samples of the scene's observers, so the steps of the run do not change.
+    passed since the last one, whichever comes first; the strain at the samples of
+    the scene's observers, the wall clock also between them (a checkpoint changes no
+    step).
     """
 
     strain_fraction: float = Field(
@@ -318,6 +319,12 @@ class CheckpointObserverConfig(_ObserverBase):
 
     type: Literal["checkpoint"]
     every: float = Field(1.0, gt=0.0, description="strain between checkpoints")
+    wall_minutes: float | None = Field(
+        10.0,
+        gt=0.0,
+        description="also write between samples once this many wall-clock minutes passed "
+        "without a checkpoint (null: only every 'every' strain)",
+    )
 
 
 class CustomObserverConfig(_ObserverBase):
@@ -456,6 +463,7 @@ IDENTITY_NEUTRAL_DEFAULTS: dict[tuple[str, ...], Any] = {
     ("run", "jam_strain"): 0.01,
     ("observers", "rerun", "scalars_every"): None,
     ("run", "checkpoints"): {"strain_fraction": 0.1, "wall_minutes": 10.0},
+    ("observers", "checkpoint", "wall_minutes"): 10.0,
 }
 
 

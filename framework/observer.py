@@ -112,6 +112,9 @@ class Observer:
 
     priority: int = 0
     name: str = "observer"
+    #: wall-clock seconds after which the engine calls :meth:`on_wall_clock` when no
+    #: sample came (inf: never); for work that must not wait for a run that crawls
+    wall_interval: float = math.inf
 
     def __init__(self, every: float = 0.1, at_start: bool = False) -> None:
         if not every > 0:
@@ -125,6 +128,13 @@ class Observer:
     def on_sample(self, snapshot: Snapshot) -> None:
         """Look at one sample; the snapshot is read-only."""
         raise NotImplementedError(f"{type(self).__name__} must implement on_sample(snapshot)")
+
+    def on_wall_clock(self, sim: RunContext) -> None:
+        """Call between samples once :attr:`wall_interval` seconds passed without one.
+
+        The engine counts from the observer's last sample or call (or the start of
+        ``run``); ``sim`` is at the end of a whole step and must not be changed.
+        """
 
     def on_end(self, summary: RunSummary) -> None:
         """Call once when ``run`` returns, also after an error (flush, close)."""

@@ -436,6 +436,7 @@ class Simulation:
                 opened.append(observer)
                 _call(observer, "on_start", self)
             schedules = [SampleSchedule(o.every) for o in self.observers]
+            wall_calls = _WallClockCalls(self.observers)
             for schedule in schedules:
                 schedule.start(state.strain, at_start=False)
             for observer in self.observers:
@@ -468,6 +469,8 @@ class Simulation:
                         for k in due:
                             _call(self.observers[k], "on_sample", snap)
                         self.timers.add("observers", perf_counter() - observed)
+                        wall_calls.sampled(due)
+                    wall_calls.call_due(self)
                     if monitor is not None:
                         monitor.update(state.strain - before, self._rate_and_viscosity)
                     if jammed:
@@ -614,6 +617,41 @@ def _call(observer: Observer, hook: str, argument: Any) -> None:
             f"observer {type(observer).__name__} failed in {hook}: {type(error).__name__}: {error}",
             observer=type(observer).__name__,
         ) from error
+
+
+class _WallClockCalls:
+    """Call each observer's ``on_wall_clock`` once its ``wall_interval`` passed unsampled.
+
+    Only observers with a finite :attr:`~framework.observer.Observer.wall_interval`
+    are watched; the clock of one restarts at each of its samples and calls.
+    """
+
+    def __init__(self, observers: Sequence[Observer]) -> None:
+        now = wallclock.monotonic()
+        self._observers = observers
+        self._due_at = {
+            k: now + o.wall_interval
+            for k, o in enumerate(observers)
+            if math.isfinite(o.wall_interval)
+        }
+
+    def sampled(self, indices: Iterable[int]) -> None:
+        """Restart the clocks of the observers just sampled."""
+        if self._due_at:
+            now = wallclock.monotonic()
+            for k in indices:
+                if k in self._due_at:
+                    self._due_at[k] = now + self._observers[k].wall_interval
+
+    def call_due(self, sim: Simulation) -> None:
+        """Call the observers whose interval has passed, and restart their clocks."""
+        if not self._due_at:
+            return
+        now = wallclock.monotonic()
+        for k, due_at in self._due_at.items():
+            if now >= due_at:
+                _call(self._observers[k], "on_wall_clock", sim)
+                self._due_at[k] = wallclock.monotonic() + self._observers[k].wall_interval
 
 
 class _StopRequest:

@@ -26,10 +26,14 @@ class CheckpointWriter(Observer):
     It runs after every other observer (priority 20), so the accumulators it
     saves include the current sample.
 
-    With ``strain_interval``, ``time_interval`` or ``wall_seconds`` it looks at
-    every sample but writes only once one of them has passed since its last
-    checkpoint (the schedule ``loopdem run`` gives every run, sampling at the
-    strains of the scene's other observers so that no step changes).
+    With ``strain_interval`` or ``time_interval`` it looks at every sample but writes
+    only once one of them (or ``wall_minutes``) has passed since its last checkpoint
+    (the schedule ``loopdem run`` gives every run, sampling at the strains of the
+    scene's other observers so that no step changes). With ``wall_minutes`` it also
+    writes between samples once that much wall clock passed without a checkpoint, so
+    a run that crawls (a state near jamming that needs hours per sample) loses at
+    most ``wall_minutes`` of work when it is killed. A checkpoint between samples
+    changes no step: the resumed run is bit-identical too.
 
     Parameters
     ----------
@@ -41,12 +45,12 @@ class CheckpointWriter(Observer):
         Strain between checkpoints [strain].
     time_interval : float, optional
         Time between checkpoints [1/gd0].
-    wall_seconds : float, optional
-        Wall clock between checkpoints [s].
+    wall_minutes : float, optional
+        Largest wall clock between checkpoints [min] (None: only at samples).
 
     Examples
     --------
-    >>> CheckpointWriter(every=0.05, strain_interval=0.5, wall_seconds=600).wall_seconds
+    >>> CheckpointWriter(every=0.05, strain_interval=0.5, wall_minutes=10).wall_interval
     600.0
     """
 
@@ -59,13 +63,15 @@ class CheckpointWriter(Observer):
         directory: str | Path | None = None,
         strain_interval: float | None = None,
         time_interval: float | None = None,
-        wall_seconds: float | None = None,
+        wall_minutes: float | None = None,
     ) -> None:
         super().__init__(every)
+        if wall_minutes is not None and not wall_minutes > 0:
+            raise ValueError(f"checkpoint wall_minutes must be > 0 when given, got {wall_minutes}")
         self.directory = Path(directory) if directory is not None else None
         self.strain_interval = math.inf if strain_interval is None else float(strain_interval)
         self.time_interval = math.inf if time_interval is None else float(time_interval)
-        self.wall_seconds = math.inf if wall_seconds is None else float(wall_seconds)
+        self.wall_interval = math.inf if wall_minutes is None else 60.0 * float(wall_minutes)
         self.written = 0
         #: called after each checkpoint is written (``loopdem run`` updates its manifest)
         self.after_write: Callable[[], None] | None = None
@@ -74,8 +80,8 @@ class CheckpointWriter(Observer):
 
     @property
     def periodic(self) -> bool:
-        """Whether it writes at every sample (no interval given)."""
-        return math.inf == self.strain_interval == self.time_interval == self.wall_seconds
+        """Whether it writes at every sample (no strain or time interval given)."""
+        return math.inf == self.strain_interval == self.time_interval
 
     def on_start(self, sim: RunContext) -> None:
         """Find the folder to write to."""
@@ -97,9 +103,14 @@ class CheckpointWriter(Observer):
             self.periodic
             or snapshot.strain - strain >= self.strain_interval - tolerance
             or snapshot.time - time_ >= self.time_interval * (1 - 1e-9)
-            or time.monotonic() - wall >= self.wall_seconds
+            or time.monotonic() - wall >= self.wall_interval
         )
         if due:
+            self._write("running")
+
+    def on_wall_clock(self, sim: RunContext) -> None:
+        """Write a checkpoint between samples when ``wall_minutes`` passed since the last."""
+        if time.monotonic() - self._last[2] >= self.wall_interval:
             self._write("running")
 
     def on_end(self, summary: RunSummary) -> None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -26,7 +28,7 @@ from observers.loops import Loops
 from observers.rheology import Rheology
 
 
-def make_sim(directory, every=0.01, step_rule=None):
+def make_sim(directory, every=0.01, step_rule=None, wall_minutes=None):
     packing = random_packing(60, 0.78, seed=11)
     state = make_state(packing.positions, packing.radii, packing.lx, packing.ly)
     contact = LinearSpringContact(kn=1e3, kt=5e2, friction=CriticalLoad(1.0),
@@ -39,9 +41,25 @@ def make_sim(directory, every=0.01, step_rule=None):
         observers=[
             Rheology(every=0.005),
             Loops(every=0.01),
-            CheckpointWriter(every=every, directory=directory),
+            CheckpointWriter(every=every, directory=directory, wall_minutes=wall_minutes),
         ],
     )
+
+
+def assert_same_run(a, b):
+    """Positions, contacts (stretch and state), step counts and every logged scalar equal."""
+    assert a.state.step == b.state.step
+    assert np.array_equal(a.state.positions, b.state.positions)
+    assert np.array_equal(a.state.angles, b.state.angles)
+    assert np.array_equal(a.state.contacts.keys, b.state.contacts.keys)
+    assert np.array_equal(a.state.contacts.stretch, b.state.contacts.stretch)
+    assert np.array_equal(a.state.contacts.friction_state, b.state.contacts.friction_state)
+    rheology = a.observers[0].columns(), b.observers[0].columns()
+    loops = a.observers[1].as_arrays(), b.observers[1].as_arrays()
+    for columns_a, columns_b in (rheology, loops):
+        assert columns_a.keys() == columns_b.keys()
+        for key in columns_a:
+            np.testing.assert_array_equal(columns_a[key], columns_b[key], err_msg=key)
 
 
 def test_resume_is_bit_identical(tmp_path):
@@ -56,23 +74,38 @@ def test_resume_is_bit_identical(tmp_path):
     resumed = make_sim(tmp_path / "split")
     restore(resumed, checkpoint)
     resumed.run(strain=0.02)
-    assert resumed.state.step == whole.state.step
-    assert np.array_equal(resumed.state.positions, whole.state.positions)
-    assert np.array_equal(resumed.state.angles, whole.state.angles)
-    assert np.array_equal(resumed.state.contacts.keys, whole.state.contacts.keys)
-    assert np.array_equal(resumed.state.contacts.stretch, whole.state.contacts.stretch)
-    assert np.array_equal(
-        resumed.state.contacts.friction_state, whole.state.contacts.friction_state
-    )
-    a, b = whole.observers[0].columns(), resumed.observers[0].columns()
-    assert a.keys() == b.keys()
-    for key in a:
-        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    assert len(a["strain"]) == 8
-    loops_a, loops_b = whole.observers[1].as_arrays(), resumed.observers[1].as_arrays()
-    for key in loops_a:
-        np.testing.assert_array_equal(loops_a[key], loops_b[key], err_msg=key)
-    assert len(loops_a["strain"]) == 4
+    assert_same_run(resumed, whole)
+    assert len(whole.observers[0].columns()["strain"]) == 8
+    assert len(whole.observers[1].as_arrays()["strain"]) == 4
+
+
+def test_a_crawling_run_checkpoints_by_wall_clock_between_samples(tmp_path, monkeypatch):
+    # a state near jamming can need hours per sample: with wall_minutes the writer also
+    # saves between samples (here it samples once per strain unit and the clock runs 10 s
+    # per reading), and a resume from such a checkpoint is bit-identical
+    whole = make_sim(tmp_path / "whole")
+    whole.run(strain=0.02)
+    readings = itertools.count()
+    monkeypatch.setattr(time, "monotonic", lambda: 10.0 * next(readings))
+    crawl = make_sim(tmp_path / "crawl", every=1.0, wall_minutes=1.0)
+    crawl.run(strain=0.013)
+    assert crawl.observers[-1].written >= 3  # the one at the end and two or more before it
+    between = read_checkpoint(tmp_path / "crawl" / "checkpoint.prev.npz")
+    assert between.header["status"] == "running" and 0 < between.strain < 0.013
+    samples = between.strain / 0.005
+    assert abs(samples - round(samples)) > 1e-6  # taken between two samples
+    resumed = make_sim(tmp_path / "resumed", every=1.0)
+    restore(resumed, between)
+    resumed.run(strain=0.02 - resumed.state.strain)
+    assert_same_run(resumed, whole)
+
+
+def test_without_wall_minutes_a_writer_saves_only_at_its_samples(tmp_path, monkeypatch):
+    readings = itertools.count()
+    monkeypatch.setattr(time, "monotonic", lambda: 10.0 * next(readings))
+    sim = make_sim(tmp_path, every=1.0)
+    sim.run(strain=0.013)
+    assert sim.observers[-1].written == 1  # the one at the end
 
 
 def test_checkpoint_keeps_the_previous_one_and_is_atomic(tmp_path):

@@ -231,12 +231,15 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
         {"type": "mcap", "every": 0.02},
         {"type": "rerun", "every": 0.02},
         {"type": "rerun", "every": 0.04, "filename": "b.rrd"},
+        {"type": "checkpoint", "every": 1.0},
     ]
     scene = parse_scene({**BASE, "observers": observers})
     before = scene.model_dump(mode="json")  # as a scene was hashed when the keys did not exist
     for entry in before["observers"]:
         if entry["type"] == "rerun":
             del entry["scalars_every"]
+        if entry["type"] == "checkpoint":
+            del entry["wall_minutes"]
     for section, key in [("integrator", "springs"), ("integrator", "error_tolerance"),
                          ("run", "jam_viscosity"), ("run", "jam_strain"),
                          ("run", "checkpoints")]:  # fmt: skip
@@ -248,6 +251,8 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
     changed = parse_scene({**BASE, "observers": observers})
     assert scene_identity(changed)["observers"][1]["scalars_every"] == 0.01
     assert identity_text(changed) != identity_text(scene)
+    observers[3] = {"type": "checkpoint", "every": 1.0, "wall_minutes": None}
+    assert identity_text(parse_scene({**BASE, "observers": observers})) != identity_text(scene)
 
 
 @pytest.mark.parametrize("logger", ["mcap", "rerun"])

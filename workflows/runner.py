@@ -138,7 +138,7 @@ def attach_checkpoints(sim: Simulation, scene: SceneConfig) -> None:
             every=every,
             strain_interval=strain_interval,
             time_interval=time_interval,
-            wall_seconds=60.0 * schedule.wall_minutes,
+            wall_minutes=schedule.wall_minutes,
         )
     )
 
