@@ -24,6 +24,12 @@ grid:
 derived:
   models.linear_spring_contact.kn: "max(1e3, 100 * {control.stress})"
   models.linear_spring_contact.kt: "{models.linear_spring_contact.kn} / 2"
+  # The jam test: mean eta_r over 0.01 strain above 1e7 (the default) everywhere but at
+  # phi = 0.79, sigma~ >= 30, where the states creep at eta_r 2e5-7e5 (1e7 would take
+  # core-weeks to decide them) and count as jammed above 1e5. On every other point the
+  # two thresholds decide alike: no flowing point's viscosity, between samples or at
+  # one, came within 7 times of 1e5 (docs/reproduction.md, "Jamming at N = 500").
+  run.jam_viscosity: "1e5 if min({particles.area_fraction} - 0.785, {control.stress} - 20) > 0 else 1e7"
 analysis:
   transient: 2.0
   blocks: 10
