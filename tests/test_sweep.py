@@ -202,6 +202,23 @@ def test_sweep_files_shipped_with_the_project_expand():
     }
 
 
+def test_the_n500_sweeps_lower_the_jam_threshold_only_at_the_jamming_line():
+    """1e5 at phi = 0.79 and at mu = 10 for sigma~ >= 30; elsewhere the default 1e7 (ids kept)."""
+    folder = Path(__file__).parents[1] / "configs" / "sweeps"
+    lowered = set()
+    for name in ("seed_phi-n500", "seed_mu-n500"):
+        for point in expand(load_sweep(folder / f"{name}.yaml")):
+            if point.scene.run.jam_viscosity != 1e7:
+                assert point.scene.run.jam_viscosity == 1e5
+                lowered.add(point.id.rsplit("-", 1)[0])
+    assert lowered == {
+        "area_fraction0.79_stress30",
+        "area_fraction0.79_stress100",
+        "mu10_stress30",
+        "mu10_stress100",
+    }
+
+
 @pytest.mark.parametrize("name", ["seed_phi-small", "seed_mu-small"])
 def test_point_ids_match_the_committed_results_table(name):
     """The committed tables are keyed by point id: scene keys added later must not move them."""
