@@ -383,6 +383,8 @@ class Simulation:
         monitor: StepMonitor | None = None,
         walltime: float | None = None,
         handle_signals: bool = False,
+        until_strain: float | None = None,
+        until_time: float | None = None,
     ) -> RunSummary:
         """Run for a strain or a time interval, sampling the observers on the way.
 
@@ -392,6 +394,10 @@ class Simulation:
             Strain to add to the current strain.
         time : float, optional
             Time [1/gd0] to add to the current time.
+        until_strain, until_time : float, optional
+            The strain, or time [1/gd0], to run to instead (not with ``strain``,
+            ``time``): a resumed run then ends exactly where the uninterrupted one
+            does, where ``strain = total - current`` can miss it by a rounding error.
         max_steps : int, optional
             Stop after this many steps whatever the targets.
         monitor : StepMonitor, optional
@@ -420,11 +426,15 @@ class Simulation:
             On a numerical failure (``InstabilityError``, ``SolverError``), after
             every observer's ``on_end`` saw the summary with status ``"failed"``.
         """
-        if strain is None and time is None and max_steps is None:
-            raise ValueError("run needs a strain, a time or max_steps")
+        if strain is not None and until_strain is not None:
+            raise ValueError("give run either strain or until_strain, not both")
+        if time is not None and until_time is not None:
+            raise ValueError("give run either time or until_time, not both")
         state = self.state
-        end_strain = state.strain + strain if strain is not None else math.inf
-        end_time = state.time + time if time is not None else math.inf
+        end_strain = _end(state.strain, strain, until_strain)
+        end_time = _end(state.time, time, until_time)
+        if math.inf == end_strain == end_time and max_steps is None:
+            raise ValueError("run needs a strain, a time or max_steps")
         started = wallclock.perf_counter()
         steps = 0
         detector = self._jam_detector()
@@ -601,6 +611,13 @@ def _public_parameters(obj: object) -> dict[str, Any]:
         for key, value in vars(obj).items()
         if not key.startswith("_") and isinstance(value, int | float | str | bool | None)
     }
+
+
+def _end(current: float, add: float | None, until: float | None) -> float:
+    """Where a run stops on one clock: ``until``, or ``current + add``, or never."""
+    if until is not None:
+        return float(until)
+    return current + add if add is not None else math.inf
 
 
 def _call(observer: Observer, hook: str, argument: Any) -> None:

@@ -96,8 +96,35 @@ def test_a_crawling_run_checkpoints_by_wall_clock_between_samples(tmp_path, monk
     assert abs(samples - round(samples)) > 1e-6  # taken between two samples
     resumed = make_sim(tmp_path / "resumed", every=1.0)
     restore(resumed, between)
-    resumed.run(strain=0.02 - resumed.state.strain)
+    resumed.run(until_strain=0.02)
     assert_same_run(resumed, whole)
+
+
+def rounds_below(current, ends):
+    """The first of ``ends`` that ``current + (end - current)`` misses by rounding below."""
+    return next((end for end in ends if current + (end - current) < end), None)
+
+
+def test_a_resume_lands_on_the_end_strain_exactly(tmp_path):
+    # stopped where current + (end - current) rounds below the end, a resume told the strain
+    # left ends a rounding error short of the uninterrupted run (its last step shortened
+    # to that target, its last sample at that strain); told the end itself it is identical
+    ends = [0.02 + 0.005 * k for k in range(13)]
+    split = make_sim(tmp_path / "split")
+    while rounds_below(split.state.strain, ends) is None and split.state.strain < 0.01:
+        split.run(max_steps=1)  # each call ends with a checkpoint
+    end = rounds_below(split.state.strain, ends)
+    assert end is not None, "no stop before strain 0.01 rounds off an end"
+    whole = make_sim(tmp_path / "whole")
+    whole.run(strain=end)
+    stopped = read_checkpoint(tmp_path / "split")
+    assert stopped.step == split.state.step
+    resumed = make_sim(tmp_path / "resumed")
+    restore(resumed, stopped)
+    resumed.run(until_strain=end)
+    assert_same_run(resumed, whole)
+    with pytest.raises(ValueError, match="either strain or until_strain"):
+        resumed.run(strain=0.01, until_strain=0.05)
 
 
 def test_without_wall_minutes_a_writer_saves_only_at_its_samples(tmp_path, monkeypatch):

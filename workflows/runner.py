@@ -316,7 +316,7 @@ def resume_run(
             f"loopdem: resuming {scene.name!r} at step {checkpoint.step}, strain "
             f"{checkpoint.strain:.6g} -> {directory}"
         )
-        return _execute(sim, scene, manifest, strain_left, time_left, progress, walltime)
+        return _execute(sim, scene, manifest, strain_left, time_left, progress, walltime, True)
 
 
 def _execute(
@@ -327,8 +327,13 @@ def _execute(
     duration: float | None,
     progress: bool,
     walltime: float | None,
+    resumed: bool = False,
 ) -> int:
-    """Run the prepared simulation in its folder; the exit code (:mod:`workflows.exit_codes`)."""
+    """Run the prepared simulation in its folder; the exit code (:mod:`workflows.exit_codes`).
+
+    ``strain`` and ``duration`` are what is left to run; a ``resumed`` run is sent to the
+    scene's end (``run.strain``, ``run.time``) itself, so that it lands on it exactly.
+    """
     out = manifest.folder
     for observer in sim.observers:
         if isinstance(observer, CheckpointWriter):
@@ -337,8 +342,10 @@ def _execute(
     steps_before = sim.state.step
     try:
         summary = sim.run(
-            strain=strain,
-            time=duration,
+            strain=None if resumed else strain,
+            time=None if resumed else duration,
+            until_strain=scene.run.strain if resumed else None,
+            until_time=scene.run.time if resumed else None,
             monitor=RunProgress(strain) if progress else None,
             walltime=walltime,
             handle_signals=True,

@@ -343,7 +343,14 @@ def _run_segment(
         truncated = jammed = False
         if strain is None or strain > 1e-9 * max(1.0, total):
             try:
-                jammed = sim.run(strain=strain, walltime=task.walltime).status == "jammed"
+                # a resumed point runs to the scene's strain itself, to land on it exactly
+                resumed = checkpoint is not None and scene.run.strain is not None
+                summary = sim.run(
+                    strain=None if resumed else strain,
+                    until_strain=scene.run.strain if resumed else None,
+                    walltime=task.walltime,
+                )
+                jammed = summary.status == "jammed"
             except SweepCancelled:
                 raise
             except RunInterrupted as stop:
