@@ -219,13 +219,21 @@ def test_the_n500_sweeps_lower_the_jam_threshold_only_at_the_jamming_line():
     }
 
 
-@pytest.mark.parametrize("name", ["seed_phi-small", "seed_mu-small"])
-def test_point_ids_match_the_committed_results_table(name):
+@pytest.mark.parametrize(
+    ("name", "table"),
+    [
+        ("seed_phi-small", "docs/figures/seed_phi-small_results.csv"),
+        ("seed_mu-small", "docs/figures/seed_mu-small_results.csv"),
+        ("seed_phi-n500", "docs/sweeps/seed-n500/seed_phi-n500.csv"),
+        ("seed_mu-n500", "docs/sweeps/seed-n500/seed_mu-n500.csv"),
+    ],
+)
+def test_point_ids_match_the_committed_results_table(name, table):
     """The committed tables are keyed by point id: scene keys added later must not move them."""
     root = Path(__file__).parents[1]
     points = expand(load_sweep(root / "configs" / "sweeps" / f"{name}.yaml"))
-    table = read_table(root / "docs" / "figures" / f"{name}_results.csv")
-    assert sorted(p.id for p in points) == sorted(str(v) for v in table["point_id"])
+    rows = read_table(root / table)
+    assert sorted(p.id for p in points) == sorted(str(v) for v in rows["point_id"])
 
 
 # --- averages ---------------------------------------------------------------------------
