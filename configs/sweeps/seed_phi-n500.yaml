@@ -28,7 +28,7 @@ derived:
   # phi = 0.79, sigma~ >= 30, where the states creep at eta_r 2e5-7e5 (1e7 would take
   # core-weeks to decide them) and count as jammed above 1e5. On every other point the
   # two thresholds decide alike: no flowing point's viscosity, between samples or at
-  # one, came within 7 times of 1e5 (docs/reproduction.md, "Jamming at N = 500").
+  # one, came within 6 times of 1e5 (docs/reproduction.md, "Jamming at N = 500").
   run.jam_viscosity: "1e5 if min({particles.area_fraction} - 0.785, {control.stress} - 20) > 0 else 1e7"
 analysis:
   transient: 2.0
