@@ -109,9 +109,8 @@ class CheckpointWriter(Observer):
             self._write("running")
 
     def on_wall_clock(self, sim: RunContext) -> None:
-        """Write a checkpoint between samples when ``wall_minutes`` passed since the last."""
-        if time.monotonic() - self._last[2] >= self.wall_interval:
-            self._write("running")
+        """Write a checkpoint between samples (``wall_minutes`` passed without a sample)."""
+        self._write("running")
 
     def on_end(self, summary: RunSummary) -> None:
         """Write the final checkpoint with the run's status."""

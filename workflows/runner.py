@@ -316,7 +316,9 @@ def resume_run(
             f"loopdem: resuming {scene.name!r} at step {checkpoint.step}, strain "
             f"{checkpoint.strain:.6g} -> {directory}"
         )
-        return _execute(sim, scene, manifest, strain_left, time_left, progress, walltime, True)
+        return _execute(
+            sim, scene, manifest, strain_left, time_left, progress, walltime, resumed=True
+        )
 
 
 def _execute(
