@@ -259,7 +259,7 @@ def run_scene(
         manifest.start(expected_files(scene))
         _write_scene(out, scene)
         print(f"loopdem: running {scene.name!r} ({sim.state.n_particles} particles) -> {out}")
-        return _execute(sim, scene, manifest, scene.run.strain, scene.run.time, progress, walltime)
+        return _execute(sim, scene, manifest, scene.run.strain, progress, walltime)
 
 
 def resume_run(
@@ -296,9 +296,7 @@ def resume_run(
             )
             manifest.start(expected_files(scene))
             print(f"loopdem: running {scene.name!r} again from its start -> {directory}")
-            return _execute(
-                sim, scene, manifest, scene.run.strain, scene.run.time, progress, walltime
-            )
+            return _execute(sim, scene, manifest, scene.run.strain, progress, walltime)
         restore(sim, checkpoint)
         manifest.start(expected_files(scene))
         strain_left = None if scene.run.strain is None else scene.run.strain - checkpoint.strain
@@ -316,25 +314,21 @@ def resume_run(
             f"loopdem: resuming {scene.name!r} at step {checkpoint.step}, strain "
             f"{checkpoint.strain:.6g} -> {directory}"
         )
-        return _execute(
-            sim, scene, manifest, strain_left, time_left, progress, walltime, resumed=True
-        )
+        return _execute(sim, scene, manifest, strain_left, progress, walltime)
 
 
 def _execute(
     sim: Simulation,
     scene: SceneConfig,
     manifest: RunManifest,
-    strain: float | None,
-    duration: float | None,
+    strain_left: float | None,
     progress: bool,
     walltime: float | None,
-    resumed: bool = False,
 ) -> int:
     """Run the prepared simulation in its folder; the exit code (:mod:`workflows.exit_codes`).
 
-    ``strain`` and ``duration`` are what is left to run; a ``resumed`` run is sent to the
-    scene's end (``run.strain``, ``run.time``) itself, so that it lands on it exactly.
+    The run goes to the scene's end (``run.strain``, ``run.time``) itself, so that a
+    resumed one lands on it exactly; ``strain_left`` is for the progress bar.
     """
     out = manifest.folder
     for observer in sim.observers:
@@ -344,11 +338,9 @@ def _execute(
     steps_before = sim.state.step
     try:
         summary = sim.run(
-            strain=None if resumed else strain,
-            time=None if resumed else duration,
-            until_strain=scene.run.strain if resumed else None,
-            until_time=scene.run.time if resumed else None,
-            monitor=RunProgress(strain) if progress else None,
+            until_strain=scene.run.strain,
+            until_time=scene.run.time,
+            monitor=RunProgress(strain_left) if progress else None,
             walltime=walltime,
             handle_signals=True,
         )

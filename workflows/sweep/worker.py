@@ -343,13 +343,8 @@ def _run_segment(
         truncated = jammed = False
         if strain is None or strain > 1e-9 * max(1.0, total):
             try:
-                # a resumed point runs to the scene's strain itself, to land on it exactly
-                resumed = checkpoint is not None and scene.run.strain is not None
-                summary = sim.run(
-                    strain=None if resumed else strain,
-                    until_strain=scene.run.strain if resumed else None,
-                    walltime=task.walltime,
-                )
+                # to the scene's strain itself, so that a resumed point lands on it exactly
+                summary = sim.run(until_strain=scene.run.strain, walltime=task.walltime)
                 jammed = summary.status == "jammed"
             except SweepCancelled:
                 raise
