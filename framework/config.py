@@ -164,6 +164,18 @@ class IntegratorConfig(_Strict):
         description="error-controlled step: largest local displacement error per step [a] "
         "(PHYSICS.md §8.6; euler only); null: the disp_max rule",
     )
+    step_rule: Literal["displacement", "relative"] = Field(
+        "displacement",
+        description="what sets the step: displacement (disp_max, PHYSICS.md §8.3) or "
+        "relative (per-pair bounds scaled by relative_tolerance, §8.7)",
+    )
+    relative_tolerance: float = Field(
+        0.1,
+        gt=0.0,
+        le=1.0,
+        description="the relative rule's tolerance: the fraction of its own scale that a "
+        "pair's gap, spring force or normal may change by in one step (PHYSICS.md §8.7)",
+    )
 
     @model_validator(mode="after")
     def _clamps(self) -> IntegratorConfig:
@@ -171,6 +183,8 @@ class IntegratorConfig(_Strict):
             raise ValueError(
                 "error_tolerance is implemented for the euler integrator; set type: euler"
             )
+        if self.step_rule == "relative" and self.fixed_dt is not None:
+            raise ValueError("fixed_dt excludes step_rule: relative (a fixed step has no rule)")
         if self.error_tolerance is not None and self.fixed_dt is not None:
             raise ValueError("fixed_dt excludes error_tolerance (a fixed step is not controlled)")
         if self.springs == "implicit" and self.type != "euler":
@@ -459,6 +473,8 @@ def dump_scene(scene: SceneConfig) -> str:
 IDENTITY_NEUTRAL_DEFAULTS: dict[tuple[str, ...], Any] = {
     ("integrator", "springs"): "explicit",
     ("integrator", "error_tolerance"): None,
+    ("integrator", "step_rule"): "displacement",
+    ("integrator", "relative_tolerance"): 0.1,
     ("run", "jam_viscosity"): 1e7,
     ("run", "jam_strain"): 0.01,
     ("observers", "rerun", "scalars_every"): None,

@@ -268,6 +268,37 @@ class ContactModel(ForceModel):
         """Relative tangential surface velocity of each contact [a gd0]."""
         raise NotImplementedError
 
+    def spring_force_rates(
+        self,
+        evaluation: Evaluation,
+        gap_rate: np.ndarray,
+        sliding: np.ndarray | None,
+        reference_overlap: float,
+    ) -> np.ndarray:
+        """Per contact, how fast its spring forces change relative to the force it carries.
+
+        The relative step rule (PHYSICS.md §8.7) bounds the step by these rates.
+
+        Parameters
+        ----------
+        evaluation : Evaluation
+            The evaluation this model contributed to.
+        gap_rate : (M,) float
+            ``dh/dt`` of every pair of ``evaluation.pairs`` [a gd0].
+        sliding : (K, 2) float or None
+            Sliding velocities of the contacts whose stretch bounds the step [a gd0]
+            (zero rows for the others); None without tangential springs.
+        reference_overlap : float
+            The overlap [a_bar] whose force is the smallest force a rate is taken
+            relative to (``F_ref``).
+
+        Returns
+        -------
+        (K, 2) float
+            ``|dF_n/dt| / max(|F|, F_ref)`` and ``|dF_t/dt| / max(|F|, F_ref)`` [gd0].
+        """
+        raise NotImplementedError
+
     def contact_view(
         self, evaluation: Evaluation, motion: Motion
     ) -> tuple[ContactView, dict[str, float]]:

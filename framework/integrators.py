@@ -8,29 +8,35 @@ no physical state of its own.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
 import numpy as np
 
 from framework.errors import InstabilityError
 from framework.forces import ContactModel, Motion
-from framework.state import STATIC, ContactStore, State
+from framework.neighbours import Pairs
+from framework.state import NOT_FRICTIONAL, STATIC, ContactStore, State
+from framework.step_bounds import pair_rates, relative_step
+
+StepRuleKind = Literal["displacement", "relative"]
 
 
 @dataclass(frozen=True)
 class StepRule:
-    """Adaptive step size from a maximum displacement per step (§8.3).
+    """Adaptive step size: the displacement rule (§8.3) or the relative rule (§8.7).
 
-    ``dt = disp_max / max(v_max, s_max)`` with ``v_max`` the largest non-affine
-    translational speed and ``s_max`` the largest contact sliding speed, then
-    ``dt <= disp_max / |gd|`` (strain per step at most ``disp_max``), then the
-    optional clamps. A ``fixed_dt`` bypasses the rule (for stability studies).
+    ``displacement`` (the default): ``dt = disp_max / max(v_max, s_max)`` with
+    ``v_max`` the largest non-affine translational speed and ``s_max`` the largest
+    contact sliding speed, then ``dt <= disp_max / |gd|`` (strain per step at most
+    ``disp_max``). ``relative``: the shortest of the per-pair bounds of
+    :mod:`framework.step_bounds`, all scaled by ``tolerance``. Then the optional
+    clamps. A ``fixed_dt`` bypasses the rule (for stability studies).
 
     Parameters
     ----------
     disp_max : float
-        Largest displacement per step [a] (LF_DEM default 1e-3).
+        Largest displacement per step [a] (LF_DEM default 1e-3; displacement rule).
     dt_min, dt_max : float or None
         Optional clamps [1/gd0].
     fixed_dt : float or None
@@ -39,7 +45,15 @@ class StepRule:
         Error-controlled step (PHYSICS.md §8.6, Euler only): the largest local
         displacement error per step [a] instead of the largest displacement; the
         first step still follows ``disp_max``, which also keeps bounding the strain
-        per step.
+        per step. With ``kind = "relative"`` the step is the shorter of the
+        error-controlled step and the relative rule's.
+    kind : {"displacement", "relative"}
+        Which rule sets the step.
+    tolerance : float
+        The relative rule's tolerance, in (0, 1].
+    gap_floor : float
+        The relative rule's gap floor ``delta`` [reduced gap]: the scene's lubrication
+        regularisation.
     """
 
     disp_max: float = 1e-3
@@ -47,6 +61,9 @@ class StepRule:
     dt_max: float | None = None
     fixed_dt: float | None = None
     error_tolerance: float | None = None
+    kind: StepRuleKind = "displacement"
+    tolerance: float = 0.1
+    gap_floor: float = 1e-3
 
     def __post_init__(self) -> None:
         if not self.disp_max > 0:
@@ -57,46 +74,63 @@ class StepRule:
                 raise ValueError(f"{name} must be > 0 when given, got {value}")
         if self.dt_min is not None and self.dt_max is not None and self.dt_min > self.dt_max:
             raise ValueError(f"dt_min ({self.dt_min}) must not exceed dt_max ({self.dt_max})")
+        if self.kind not in ("displacement", "relative"):
+            raise ValueError(f"step rule must be 'displacement' or 'relative', got {self.kind!r}")
+        if not 0 < self.tolerance <= 1:
+            raise ValueError(
+                f"the relative rule's tolerance must be in (0, 1], got {self.tolerance}"
+            )
+        if not self.gap_floor > 0:
+            raise ValueError(f"gap_floor must be > 0, got {self.gap_floor}")
 
-    def step_size(self, max_speed: float, max_sliding_speed: float, shear_rate: float) -> float:
-        """The step [1/gd0] for the given speeds [a gd0] and shear rate [gd0]."""
+    def step_size(
+        self, max_speed: float, max_sliding_speed: float, shear_rate: float
+    ) -> tuple[float, str]:
+        """The displacement rule's step [1/gd0] for the given speeds [a gd0] and shear rate [gd0].
+
+        Returns the step and what set it: ``"speed"``, ``"sliding"``, ``"strain"``,
+        ``"fixed"``, or a clamp (``"dt_min"``, ``"dt_max"``).
+        """
         if self.fixed_dt is not None:
-            return self.fixed_dt
-        speed = max(max_speed, max_sliding_speed, abs(shear_rate))
-        if not speed > 0:
+            return self.fixed_dt, "fixed"
+        speeds = {"speed": max_speed, "sliding": max_sliding_speed, "strain": abs(shear_rate)}
+        bound = max(speeds, key=speeds.__getitem__)
+        if not speeds[bound] > 0:
             raise InstabilityError(
                 "nothing moves (zero velocities and zero shear rate): the step size is undefined"
             )
-        return self._clamp(self.disp_max / speed)
+        return self.clamp(self.disp_max / speeds[bound], bound)
 
-    def error_step(self, previous_dt: float, error: float, shear_rate: float) -> float:
+    def error_step(self, previous_dt: float, error: float, shear_rate: float) -> tuple[float, str]:
         """The step [1/gd0] after one of ``previous_dt`` whose local error was ``error`` [a].
 
         Euler's local error grows as dt^2, so the step that meets the tolerance is
         ``previous_dt (tolerance / error)^(1/2)``, taken with the safety factor
         :data:`ERROR_SAFETY` and within the growth and shrink limits
         :data:`MAX_GROWTH`, :data:`MIN_SHRINK` (PHYSICS.md §8.6); then the strain per
-        step is bounded by ``disp_max`` and the clamps apply.
+        step is bounded by ``disp_max`` and the clamps apply. Returns the step and
+        what set it (``"error"``, ``"strain"`` or a clamp).
         """
         if self.fixed_dt is not None:
-            return self.fixed_dt
+            return self.fixed_dt, "fixed"
         assert self.error_tolerance is not None
         if error > 0:
             factor = ERROR_SAFETY * math.sqrt(self.error_tolerance / error)
             factor = min(MAX_GROWTH, max(MIN_SHRINK, factor))
         else:
             factor = MAX_GROWTH
-        dt = previous_dt * factor
-        if shear_rate != 0:
-            dt = min(dt, self.disp_max / abs(shear_rate))
-        return self._clamp(dt)
+        dt, bound = previous_dt * factor, "error"
+        if shear_rate != 0 and self.disp_max / abs(shear_rate) < dt:
+            dt, bound = self.disp_max / abs(shear_rate), "strain"
+        return self.clamp(dt, bound)
 
-    def _clamp(self, dt: float) -> float:
-        if self.dt_min is not None:
-            dt = max(dt, self.dt_min)
-        if self.dt_max is not None:
-            dt = min(dt, self.dt_max)
-        return dt
+    def clamp(self, dt: float, bound: str) -> tuple[float, str]:
+        """``dt`` [1/gd0] within ``dt_min``, ``dt_max``, and what sets it then."""
+        if self.dt_min is not None and dt < self.dt_min:
+            return self.dt_min, "dt_min"
+        if self.dt_max is not None and dt > self.dt_max:
+            return self.dt_max, "dt_max"
+        return dt, bound
 
 
 class Steppable(Protocol):
@@ -143,6 +177,21 @@ class Steppable(Protocol):
         """Tell the neighbour list how far particles moved."""
         ...
 
+    @property
+    def pairs(self) -> Pairs:
+        """The pair table of the current configuration."""
+        ...
+
+    def neighbour_reach(self) -> tuple[float, float]:
+        """The neighbour list's skin distance [a] and the reach of its strain term [a]."""
+        ...
+
+    def spring_force_rates(
+        self, gap_rate: np.ndarray, sliding: np.ndarray | None
+    ) -> np.ndarray | None:
+        """Per contact, its spring forces' rates relative to the force it carries [gd0]."""
+        ...
+
 
 def max_sliding_speed(sliding: np.ndarray | None) -> float:
     """Largest contact sliding speed [a gd0] (0 without contacts)."""
@@ -180,19 +229,66 @@ MAX_STIFFNESS_STEP = 1e6
 
 @dataclass
 class StepCounters:
-    """How often a step with implicit springs had to be solved again.
+    """What set the steps, and how often the contact network and the rate flipped.
 
     Attributes
     ----------
     redone_for_speed : int
-        Redos because the solved velocities asked for a step more than
-        :data:`REDO_RATIO` times smaller.
+        Implicit springs: redos because the solved velocities asked for a step more
+        than :data:`REDO_RATIO` times smaller.
     redone_for_target : int
-        Redos to shorten a step that would have passed the next sample's strain.
+        Implicit springs: redos to shorten a step that would have passed the next
+        sample's strain.
+    set_by : dict[str, int]
+        Steps taken, by the bound that set each: the rule's (``speed``, ``sliding``,
+        ``strain``; ``error``; the relative rule's :data:`framework.step_bounds.BOUNDS`),
+        a clamp (``dt_min``, ``dt_max``, ``fixed``), ``target`` (shortened to land on
+        a sample or the end), and with implicit springs ``growth`` (at most
+        :data:`MAX_GROWTH` times the last step) and ``stiffness`` (the cap
+        :data:`MAX_STIFFNESS_STEP` / kn).
+    stick_slip_flips : int
+        Contacts kept over a step whose Coulomb state changed (sticking <-> sliding).
+    critical_load_flips : int
+        Contacts kept over a step that crossed the critical load (frictionless <->
+        frictional).
+    rate_sign_changes : int
+        Steps whose shear rate had the opposite sign of the last step's.
     """
 
     redone_for_speed: int = 0
     redone_for_target: int = 0
+    set_by: dict[str, int] = field(default_factory=dict)
+    stick_slip_flips: int = 0
+    critical_load_flips: int = 0
+    rate_sign_changes: int = 0
+
+    def count_step(self, bound: str) -> None:
+        """One step taken, set by ``bound``."""
+        self.set_by[bound] = self.set_by.get(bound, 0) + 1
+
+    def count_flips(self, before: ContactStore, after: ContactStore) -> None:
+        """Count the friction-state changes of the contacts kept from ``before`` to ``after``."""
+        _, old, new = np.intersect1d(
+            before.keys, after.keys, assume_unique=True, return_indices=True
+        )
+        was, now = before.friction_state[old], after.friction_state[new]
+        frictional_before, frictional_after = was != NOT_FRICTIONAL, now != NOT_FRICTIONAL
+        self.critical_load_flips += int(np.count_nonzero(frictional_before != frictional_after))
+        self.stick_slip_flips += int(
+            np.count_nonzero(frictional_before & frictional_after & (was != now))
+        )
+
+    def as_dict(self) -> dict[str, int]:
+        """Flat counters (``set_by_<bound>`` for each bound seen), for tables and manifests."""
+        flat = {
+            "redone_for_speed": self.redone_for_speed,
+            "redone_for_target": self.redone_for_target,
+            "stick_slip_flips": self.stick_slip_flips,
+            "critical_load_flips": self.critical_load_flips,
+            "rate_sign_changes": self.rate_sign_changes,
+        }
+        flat.update({f"set_by_{bound}": n for bound, n in sorted(self.set_by.items())})
+        return flat
 
 
 @dataclass(frozen=True)
@@ -240,11 +336,20 @@ def displacement_error(last: LastStep, motion: Motion, radii: np.ndarray) -> flo
 
 
 class Integrator:
-    """Base class: one step of the overdamped dynamics."""
+    """Base class: one step of the overdamped dynamics.
+
+    Attributes
+    ----------
+    counters : StepCounters
+        What set the steps taken so far (and, for Euler, the flips and redos).
+    """
 
     name = "integrator"
     #: how the contact springs are integrated (PHYSICS.md §6.6)
     springs: SpringScheme = "explicit"
+
+    def __init__(self) -> None:
+        self.counters = StepCounters()
 
     def step(self, sim: Steppable, strain_left: float, time_left: float) -> float:
         """Advance ``sim`` by one step no longer than the targets allow; return dt."""
@@ -268,8 +373,7 @@ class Euler(Integrator):
         (stable below twice the stiffest contact relaxation time, §8.4).
         ``"implicit"``: linearised backward Euler in the springs (§6.6): the step
         size is planned from the previous step's velocities and enters R_FU, so
-        only the step rule (``disp_max``) sets it. :attr:`counters` records the
-        redone solves.
+        only the step rule sets it. :attr:`counters` records the redone solves.
 
     Notes
     -----
@@ -283,10 +387,12 @@ class Euler(Integrator):
     def __init__(self, springs: SpringScheme = "explicit") -> None:
         if springs not in ("explicit", "implicit"):
             raise ValueError(f"springs must be 'explicit' or 'implicit', got {springs!r}")
+        super().__init__()
         self.springs = springs
-        self.counters = StepCounters()
         #: velocities and step of the last step (error control, §8.6)
         self.last: LastStep | None = None
+        #: implicit springs: what set the planned step ("resumed": a checkpoint's plan)
+        self._planned_by = "resumed"
 
     def step(self, sim: Steppable, strain_left: float, time_left: float) -> float:
         """One Euler step: velocities at X(t), move, update pairs and contacts."""
@@ -294,27 +400,44 @@ class Euler(Integrator):
             return self._implicit_step(sim, strain_left, time_left)
         motion = sim.motion()
         sliding = sim.tangential_velocity()
-        dt = _limit(self._wanted(sim, motion, sliding), motion.shear_rate, strain_left, time_left)
-        self._advance(sim, motion, sliding, dt)
+        wanted, bound = self._wanted(sim, motion, sliding)
+        dt = _limit(wanted, motion.shear_rate, strain_left, time_left)
+        self._advance(sim, motion, sliding, dt, bound if dt == wanted else "target")
         return dt
 
-    def _wanted(self, sim: Steppable, motion: Motion, sliding: np.ndarray | None) -> float:
-        """The step the rule asks for: from the last step's error, or from the speeds."""
+    def _wanted(
+        self, sim: Steppable, motion: Motion, sliding: np.ndarray | None
+    ) -> tuple[float, str]:
+        """The step the rule asks for, and its bound: from the last step's error, or the rule."""
         rule = sim.step_rule
-        if rule.error_tolerance is not None and self.last is not None:
-            error = displacement_error(self.last, motion, sim.state.radii)
-            return rule.error_step(self.last.dt, error, motion.shear_rate)
-        return _wanted_step(sim, motion, sliding)
+        if rule.error_tolerance is None or self.last is None:
+            return _wanted_step(sim, motion, sliding)
+        error = displacement_error(self.last, motion, sim.state.radii)
+        controlled = rule.error_step(self.last.dt, error, motion.shear_rate)
+        if rule.kind == "relative":
+            return min(controlled, _wanted_step(sim, motion, sliding))
+        return controlled
 
     def _advance(
-        self, sim: Steppable, motion: Motion, sliding: np.ndarray | None, dt: float
+        self,
+        sim: Steppable,
+        motion: Motion,
+        sliding: np.ndarray | None,
+        dt: float,
+        bound: str,
     ) -> None:
-        """Move by ``dt`` with ``motion``, grow the stretches, find the new contacts."""
+        """Move by ``dt`` with ``motion``, grow the stretches, find the new contacts, count."""
+        before = sim.state.contacts
         sim.move(motion, dt)
         if sliding is not None:
             assert sim.state.contacts.stretch is not None
             sim.state.contacts.stretch += sliding * dt
         sim.refresh_geometry()
+        counters = self.counters
+        counters.count_step(bound)
+        counters.count_flips(before, sim.state.contacts)
+        if self.last is not None and self.last.shear_rate * motion.shear_rate < 0:
+            counters.rate_sign_changes += 1
         self.last = LastStep(motion.velocity, motion.shear_rate, dt)
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -337,31 +460,44 @@ class Euler(Integrator):
     def _implicit_step(self, sim: Steppable, strain_left: float, time_left: float) -> float:
         """One step with implicit springs at a planned dt, redone when the plan was off."""
         if sim.spring_step == 0.0:  # nothing planned yet (first step): explicit velocities
-            wanted = self._wanted(sim, sim.motion(), sim.tangential_velocity())
-            sim.set_spring_step(min(wanted, _spring_step_cap(sim)))
+            first = self._wanted(sim, sim.motion(), sim.tangential_velocity())
+            sim.set_spring_step(self._plan(first, (_spring_step_cap(sim), "stiffness")))
         full = sim.spring_step  # the step before it is shortened to land on a target
         dt = min(full, time_left)
+        bound = self._planned_by if dt == full else "target"
         for attempt in range(MAX_REDOS + 1):
             sim.set_spring_step(dt)
             motion = sim.motion()
             sliding = sim.tangential_velocity()
-            wanted = self._wanted(sim, motion, _sticking(sim, sliding))
+            wanted, wanted_by = self._wanted(sim, motion, _sticking(sim, sliding))
             if attempt == MAX_REDOS:
                 break
             if dt > REDO_RATIO * wanted:
                 full = wanted
                 dt = min(wanted, time_left)
+                bound = wanted_by if dt == full else "target"
                 self.counters.redone_for_speed += 1
                 continue
             shortened = _limit(dt, motion.shear_rate, strain_left, time_left)
             if shortened < dt and dt == min(full, time_left):
-                dt = shortened
+                dt, bound = shortened, "target"
                 self.counters.redone_for_target += 1
                 continue
             break
-        self._advance(sim, motion, sliding, dt)
-        sim.set_spring_step(min(wanted, MAX_GROWTH * full, _spring_step_cap(sim)))
+        self._advance(sim, motion, sliding, dt, bound)
+        sim.set_spring_step(
+            self._plan(
+                (wanted, wanted_by),
+                (MAX_GROWTH * full, "growth"),
+                (_spring_step_cap(sim), "stiffness"),
+            )
+        )
         return dt
+
+    def _plan(self, *candidates: tuple[float, str]) -> float:
+        """The shortest of the candidate next steps; remember what set it."""
+        planned, self._planned_by = min(candidates)
+        return planned
 
 
 def _spring_step_cap(sim: Steppable) -> float:
@@ -371,21 +507,46 @@ def _spring_step_cap(sim: Steppable) -> float:
 
 
 def _sticking(sim: Steppable, sliding: np.ndarray | None) -> np.ndarray | None:
-    """The sliding velocities of the sticking contacts only (implicit springs, §6.6).
+    """The sliding velocities with those of the contacts that do not stick zeroed (§6.6).
 
     The sliding term of the step rule keeps explicit springs stable (§8.4); with
     implicit springs it only has to bound the change of the stretches that carry a
     spring force, those of sticking contacts. A sliding contact's force stays at the
     Coulomb bound and a contact below the critical load has none, however far it slides.
+    The rows stay aligned with the contacts (the relative rule divides by their forces).
     """
     if sliding is None:
         return None
-    return sliding[sim.state.contacts.friction_state == STATIC]
+    sticks = sim.state.contacts.friction_state == STATIC
+    return np.where(sticks[:, None], sliding, 0.0)
 
 
-def _wanted_step(sim: Steppable, motion: Motion, sliding: np.ndarray | None) -> float:
-    """The step [1/gd0] the step rule asks for at the given velocities and sliding speeds."""
-    return sim.step_rule.step_size(motion.max_speed, max_sliding_speed(sliding), motion.shear_rate)
+def _wanted_step(sim: Steppable, motion: Motion, sliding: np.ndarray | None) -> tuple[float, str]:
+    """The step [1/gd0] the step rule asks for at the given velocities and sliding speeds.
+
+    ``sliding`` holds the contacts' sliding velocities that bound the step (those that
+    do not are zero rows); returns the step and the bound that sets it.
+    """
+    rule = sim.step_rule
+    if rule.kind == "displacement" or rule.fixed_dt is not None:
+        return rule.step_size(motion.max_speed, max_sliding_speed(sliding), motion.shear_rate)
+    pairs = sim.pairs
+    gap_rate, turn_rate = pair_rates(pairs, motion.velocity, motion.shear_rate)
+    skin_distance, reach = sim.neighbour_reach()
+    dt, bound = relative_step(
+        rule.tolerance,
+        rule.gap_floor,
+        pairs,
+        sim.state.radii,
+        gap_rate,
+        turn_rate,
+        sim.spring_force_rates(gap_rate, sliding),
+        motion.shear_rate,
+        motion.max_speed,
+        skin_distance,
+        reach,
+    )
+    return rule.clamp(dt, bound)
 
 
 class PredictorCorrector(Integrator):
@@ -405,8 +566,9 @@ class PredictorCorrector(Integrator):
         state = sim.state
         first = sim.motion()
         first_sliding = sim.tangential_velocity()
-        dt = _wanted_step(sim, first, first_sliding)
-        dt = _limit(dt, first.shear_rate, strain_left, time_left)
+        wanted, bound = _wanted_step(sim, first, first_sliding)
+        dt = _limit(wanted, first.shear_rate, strain_left, time_left)
+        self.counters.count_step(bound if dt == wanted else "target")
         start_positions = state.positions.copy()
         start_angles = state.angles.copy()
         start_offset, start_time, start_strain = state.box.offset, state.time, state.strain

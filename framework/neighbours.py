@@ -152,6 +152,13 @@ class NeighbourList:
         """Record a step: largest non-affine displacement [a], strain increment, pair reach [a]."""
         self._travel += 2.0 * max_nonaffine_displacement + abs(strain_change) * reach
 
+    def skin_distance(self, radii: np.ndarray) -> float:
+        """The skin as a distance [a]: that of the smallest pair, ``min radius * skin``.
+
+        A pair's skin is ``(a_i + a_j) skin / 2`` in centre distance, at least this.
+        """
+        return float(radii.min()) * self.skin
+
     def state_dict(self) -> dict[str, np.ndarray]:
         """The candidate list and the travel since its build (for exact resumes)."""
         c = self._candidates
@@ -180,8 +187,7 @@ class NeighbourList:
 
     def pairs(self, positions: np.ndarray, radii: np.ndarray, box: LeesEdwardsBox) -> Pairs:
         """The pair table (candidates with fresh geometry) at the given positions."""
-        # skin distance of the smallest pair: (a_i + a_j) skin / 2 >= min radius * skin
-        skin_distance = float(radii.min()) * self.skin
+        skin_distance = self.skin_distance(radii)
         if self._candidates is None or self._travel >= skin_distance:
             self._candidates = find_pairs(positions, radii, box, self.max_reduced_gap + self.skin)
             self._travel = 0.0

@@ -48,6 +48,7 @@ from framework.observer import (
 from framework.resistance import ResistanceSolver
 from framework.snapshot import ContactView, Snapshot
 from framework.state import ContactStore, State
+from framework.step_bounds import REFERENCE_OVERLAP
 from framework.timing import Timers
 
 
@@ -295,8 +296,44 @@ class Simulation:
 
     def record_travel(self, max_nonaffine_displacement: float, strain_change: float) -> None:
         """Tell the neighbour list how far particles moved (for its rebuild rule)."""
-        reach = 2.0 * float(self.state.radii.max()) * (1.0 + 0.5 * self.neighbours.max_reduced_gap)
+        _, reach = self.neighbour_reach()
         self.neighbours.moved(max_nonaffine_displacement, strain_change, reach)
+
+    def neighbour_reach(self) -> tuple[float, float]:
+        """The neighbour list's skin distance [a] and the reach of its strain term [a].
+
+        The list is rebuilt once ``2 * max non-affine displacement + |strain change| *
+        reach`` since its build exceeds the skin distance
+        (:class:`framework.neighbours.NeighbourList`).
+        """
+        radii = self.state.radii
+        reach = 2.0 * float(radii.max()) * (1.0 + 0.5 * self.neighbours.max_reduced_gap)
+        return self.neighbours.skin_distance(radii), reach
+
+    def spring_force_rates(
+        self, gap_rate: np.ndarray, sliding: np.ndarray | None
+    ) -> np.ndarray | None:
+        """Per contact, the rates of its spring forces relative to the force it carries [gd0].
+
+        Parameters
+        ----------
+        gap_rate : (M,) float
+            ``dh/dt`` of every pair of the current table [a gd0].
+        sliding : (K, 2) float or None
+            The contacts' sliding velocities that bound the step [a gd0] (zero rows
+            for those that do not).
+
+        Returns
+        -------
+        (K, 2) float or None
+            :meth:`framework.forces.ContactModel.spring_force_rates`; None without
+            a contact model.
+        """
+        if self.contact_model is None:
+            return None
+        return self.contact_model.spring_force_rates(
+            self.evaluation(), gap_rate, sliding, REFERENCE_OVERLAP
+        )
 
     # --- checkpoints ----------------------------------------------------------------
     def state_dict(self) -> dict[str, np.ndarray]:

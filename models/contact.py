@@ -308,6 +308,48 @@ class LinearSpringContact(ContactModel):
         )
         return view, scalars
 
+    def spring_force_rates(
+        self,
+        evaluation: Evaluation,
+        gap_rate: np.ndarray,
+        sliding: np.ndarray | None,
+        reference_overlap: float,
+    ) -> np.ndarray:
+        """Rates of the normal and tangential spring forces relative to the carried force.
+
+        ``kn a_bar |dh/dt|`` and ``kt a_bar |u_t|`` over ``max(|F|, kn a_bar^2 d_ref)``,
+        with ``|F|`` the magnitude of the spring force (normal and tangential) and
+        ``d_ref = reference_overlap`` (PHYSICS.md §8.7).
+
+        Parameters
+        ----------
+        evaluation : Evaluation
+            The evaluation this model contributed to.
+        gap_rate : (M,) float
+            ``dh/dt`` of every pair [a gd0].
+        sliding : (K, 2) float or None
+            Sliding velocities that bound the step [a gd0] (zero rows for the others).
+        reference_overlap : float
+            ``d_ref`` [a_bar].
+
+        Returns
+        -------
+        (K, 2) float
+            The two relative rates per contact [gd0].
+        """
+        forces = self.forces(evaluation)
+        pairs, radii = evaluation.pairs, evaluation.state.radii
+        index = forces.pair_index
+        a_bar = 0.5 * (radii[pairs.i[index]] + radii[pairs.j[index]])
+        tangential_sq = np.einsum("ij,ij->i", forces.tangential_force, forces.tangential_force)
+        carried = np.sqrt(forces.normal_force**2 + tangential_sq)
+        scale = np.maximum(carried, self.kn * a_bar**2 * reference_overlap)
+        rates = np.zeros((len(index), 2))
+        rates[:, 0] = self.kn * a_bar * np.abs(gap_rate[index]) / scale
+        if sliding is not None and len(index):
+            rates[:, 1] = self.kt * a_bar * np.sqrt(np.einsum("ij,ij->i", sliding, sliding)) / scale
+        return rates
+
     def forces(self, evaluation: Evaluation) -> ContactForces:
         """The contact products of an evaluation this model contributed to."""
         products = evaluation.products[self.name]

@@ -241,6 +241,7 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
         if entry["type"] == "checkpoint":
             del entry["wall_minutes"]
     for section, key in [("integrator", "springs"), ("integrator", "error_tolerance"),
+                         ("integrator", "step_rule"), ("integrator", "relative_tolerance"),
                          ("run", "jam_viscosity"), ("run", "jam_strain"),
                          ("run", "checkpoints")]:  # fmt: skip
         del before[section][key]

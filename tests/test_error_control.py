@@ -56,14 +56,14 @@ def test_error_of_a_steady_motion_is_zero_and_of_a_change_half_dt_dU():
 def test_step_update_meets_the_tolerance_within_its_limits():
     rule = StepRule(disp_max=1e-3, error_tolerance=1e-4)
     # error four times the tolerance: half the step, times the safety factor
-    assert rule.error_step(0.01, 4e-4, 0.0) == pytest.approx(0.01 * ERROR_SAFETY * 0.5)
-    assert rule.error_step(0.01, 1e-12, 0.0) == pytest.approx(MAX_GROWTH * 0.01)
-    assert rule.error_step(0.01, 0.0, 0.0) == pytest.approx(MAX_GROWTH * 0.01)
-    assert rule.error_step(0.01, 1.0, 0.0) == pytest.approx(MIN_SHRINK * 0.01)
+    assert rule.error_step(0.01, 4e-4, 0.0) == (pytest.approx(0.01 * ERROR_SAFETY * 0.5), "error")
+    assert rule.error_step(0.01, 1e-12, 0.0) == (pytest.approx(MAX_GROWTH * 0.01), "error")
+    assert rule.error_step(0.01, 0.0, 0.0) == (pytest.approx(MAX_GROWTH * 0.01), "error")
+    assert rule.error_step(0.01, 1.0, 0.0) == (pytest.approx(MIN_SHRINK * 0.01), "error")
     # the strain per step stays below disp_max, and the clamps hold
-    assert rule.error_step(0.01, 1e-12, 1.0) == pytest.approx(1e-3)
+    assert rule.error_step(0.01, 1e-12, 1.0) == (pytest.approx(1e-3), "strain")
     clamped = StepRule(disp_max=1e-3, error_tolerance=1e-4, dt_max=0.012)
-    assert clamped.error_step(0.01, 1e-12, 0.0) == pytest.approx(0.012)
+    assert clamped.error_step(0.01, 1e-12, 0.0) == (pytest.approx(0.012), "dt_max")
 
 
 KN = 1e4

@@ -35,6 +35,7 @@ from framework.observer import Observer
 from framework.resistance import unavailable_backend
 from framework.simulation import Simulation
 from framework.state import State
+from framework.step_bounds import REFERENCE_OVERLAP
 
 
 def initial_state(scene: SceneConfig) -> State:
@@ -120,11 +121,33 @@ def jam_criterion(scene: SceneConfig) -> JamCriterion | None:
     return JamCriterion(scene.run.jam_viscosity, scene.run.jam_strain)
 
 
+def relative_gap_floor(scene: SceneConfig) -> float:
+    """The relative rule's gap floor delta [reduced gap] (PHYSICS.md §8.7).
+
+    With lubrication its regularisation delta_L: the resistance ``1 / (h + delta_L
+    a_bar)`` is what the gap bound resolves. Without it nothing but the creation of a
+    contact depends on a gap, and the floor is the reference overlap
+    (:data:`framework.step_bounds.REFERENCE_OVERLAP`): a new contact then starts with
+    at most ``tolerance`` times the reference force, as the overlap bound allows.
+    """
+    for model in scene.models:
+        if isinstance(model, LubricationConfig):
+            return model.regularization
+    return REFERENCE_OVERLAP
+
+
 def build_integrator(scene: SceneConfig) -> tuple[Integrator, StepRule]:
     """The integrator and its step rule."""
     config = scene.integrator
     rule = StepRule(
-        config.disp_max, config.dt_min, config.dt_max, config.fixed_dt, config.error_tolerance
+        config.disp_max,
+        config.dt_min,
+        config.dt_max,
+        config.fixed_dt,
+        config.error_tolerance,
+        kind=config.step_rule,
+        tolerance=config.relative_tolerance,
+        gap_floor=relative_gap_floor(scene),
     )
     integrator: Integrator = (
         PredictorCorrector() if config.type == "predictor_corrector" else Euler(config.springs)
