@@ -103,3 +103,17 @@ def test_a_sweep_point_holds_its_folder(tmp_path):
         outcome = run_point(task)
     assert outcome["status"] == "failed" and "being written by" in outcome["error"]
     assert run_point(task)["status"] == "completed" and not (folder / LOCK_NAME).exists()
+
+
+def test_the_manifest_records_the_version_and_the_integrator(tmp_path):
+    """No table or figure may mix two step rules unnoticed: the manifest says which ran."""
+    from workflows.run_folder import loopdem_version
+
+    out = tmp_path / "run"
+    scene = write_scene(tmp_path, integrator={"step_rule": "relative", "relative_tolerance": 0.2})
+    assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 0
+    record = json.loads((out / MANIFEST_NAME).read_text())["run"]
+    assert record["loopdem_version"] == loopdem_version() != "unknown"
+    assert record["integrator"]["step_rule"] == "relative"
+    assert record["integrator"]["relative_tolerance"] == 0.2
+    assert RunManifest.load(out).provenance == record  # kept when the run resumes

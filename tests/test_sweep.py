@@ -334,6 +334,10 @@ def test_two_point_sweep_end_to_end_then_resume(tmp_path, client, cluster):
         assert list(table["status"]) == ["completed", "completed"]
         assert np.all(table["eta_steady_mean"] > 1.0)  # the solvent alone gives 1
         assert np.all(table["samples"] == 8)  # 10 samples, 2 in the transient
+        # which code and which step rule made each row, and what set its steps
+        assert set(table["integrator.step_rule"]) == {"displacement"}
+        assert len(set(table["loopdem_version"])) == 1
+        assert np.all(table["set_by_speed"] + table.get("set_by_strain", 0) > 0)
     # resume through the scheduler's address: nothing runs again, same table
     before = (out / "results.csv").read_text()
     marker = out / "points" / result.completed[0] / "done.json"

@@ -27,9 +27,11 @@ import sys
 import time
 import warnings
 from collections.abc import Iterable
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from framework.config import SceneConfig
 from framework.errors import ConfigError, LoopdemWarning
 
 LOCK_NAME = ".loopdem.lock"
@@ -216,9 +218,13 @@ class RunManifest:
         File names (relative to the folder) already listed.
     """
 
-    def __init__(self, folder: str | Path, files: Iterable[str] = ()) -> None:
+    def __init__(
+        self, folder: str | Path, files: Iterable[str] = (), provenance: dict | None = None
+    ) -> None:
         self.folder = Path(folder)
         self.files: list[str] = sorted(set(files) - FOLDER_FILES)
+        #: what wrote the files (:func:`run_provenance`), saved as ``run``
+        self.provenance = provenance
         self._before: set[str] = set()
 
     @property
@@ -237,7 +243,8 @@ class RunManifest:
             return None
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             return None
-        return cls(folder, files)
+        provenance = data.get("run")
+        return cls(folder, files, provenance if isinstance(provenance, dict) else None)
 
     def _listing(self) -> set[str]:
         return {p.name for p in self.folder.iterdir()} - FOLDER_FILES
@@ -251,9 +258,10 @@ class RunManifest:
         """List more files and save the manifest atomically."""
         self.files = sorted((set(self.files) | set(names)) - FOLDER_FILES)
         temporary = self.folder / f".{MANIFEST_NAME}.tmp"
-        temporary.write_text(
-            json.dumps({"format": "loopdem.manifest", "files": self.files}, indent=1) + "\n"
-        )
+        record: dict[str, Any] = {"format": "loopdem.manifest", "files": self.files}
+        if self.provenance is not None:
+            record["run"] = self.provenance
+        temporary.write_text(json.dumps(record, indent=1) + "\n")
         os.replace(temporary, self.path)
 
     def update(self) -> None:
@@ -275,3 +283,33 @@ class RunManifest:
         self.path.unlink(missing_ok=True)
         self.files = []
         return removed
+
+
+def loopdem_version() -> str:
+    """The installed project's version ("unknown" when it runs from an uninstalled tree)."""
+    try:
+        return metadata.version("loopdem")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def run_provenance(scene: SceneConfig) -> dict[str, Any]:
+    """What no table or figure may mix unnoticed: the project version and the integrator.
+
+    Recorded in every run's manifest (``run``) and, flattened as ``loopdem_version`` and
+    ``integrator.<key>``, in every sweep row.
+
+    Parameters
+    ----------
+    scene : SceneConfig
+        The run's scene.
+
+    Returns
+    -------
+    dict
+        ``loopdem_version`` and ``integrator`` (the resolved integrator settings).
+    """
+    return {
+        "loopdem_version": loopdem_version(),
+        "integrator": scene.integrator.model_dump(mode="json"),
+    }

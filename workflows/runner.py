@@ -56,7 +56,14 @@ from workflows.exit_codes import (
 )
 from workflows.memory_estimate import check_memory, particle_count
 from workflows.progress import RunProgress
-from workflows.run_folder import FOLDER_FILES, RunLock, RunManifest, describe_holder, live_holder
+from workflows.run_folder import (
+    FOLDER_FILES,
+    RunLock,
+    RunManifest,
+    describe_holder,
+    live_holder,
+    run_provenance,
+)
 
 SCENE_FILE = "scene.resolved.yaml"
 #: from this many particles the build says that it started (it can take minutes)
@@ -255,7 +262,7 @@ def run_scene(
     with RunLock(out):
         if overwrite:
             _remove_previous_run(out)
-        manifest = RunManifest(out)
+        manifest = RunManifest(out, provenance=run_provenance(scene))
         manifest.start(expected_files(scene))
         _write_scene(out, scene)
         print(f"loopdem: running {scene.name!r} ({sim.state.n_particles} particles) -> {out}")
@@ -287,6 +294,7 @@ def resume_run(
             return EXIT_JAMMED
         sim = prepare_run(scene, directory, force)
         manifest = RunManifest.load(directory) or RunManifest(directory, [SCENE_FILE])
+        manifest.provenance = run_provenance(scene)
         if checkpoint is None:
             warnings.warn(
                 f"{directory} has no checkpoint (the run was stopped before its first one); "

@@ -14,6 +14,7 @@ set:
   particles.n: 500
   run.strain: 20.0
   integrator.springs: implicit
+  integrator.step_rule: displacement  # pinned: the store's points ran with disp_max 1e-3
   observers:  # the seed's sampling, and a checkpoint per strain unit (a killed point resumes)
     - {type: rheology, every: 0.1}
     - {type: loops, every: 0.1, max_order: 8}

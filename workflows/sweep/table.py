@@ -133,6 +133,7 @@ def point_row(
         row[key] = value
     row["n_particles"] = n
     row.update(_scene_parameters(scene))
+    row.update({f"integrator.{k}": v for k, v in scene.integrator.model_dump(mode="json").items()})
     row["transient"] = float(transient)
     strain = np.asarray(series["rheology/strain"], dtype=np.float64)
     row["strain_reached"] = float(strain[-1]) if len(strain) else float("nan")
@@ -327,6 +328,23 @@ def read_table(path: str | Path) -> dict[str, np.ndarray]:
     return out
 
 
+#: what a point's done marker records of its run besides steps and wall time: the
+#: project version and the integrator's counters (framework.integrators.StepCounters)
+RUN_RECORD_KEYS = (
+    "loopdem_version",
+    "redone_for_speed",
+    "redone_for_target",
+    "stick_slip_flips",
+    "critical_load_flips",
+    "rate_sign_changes",
+)
+
+
+def run_records(done: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`RUN_RECORD_KEYS` and ``set_by_<bound>`` counts of a done marker."""
+    return {k: v for k, v in done.items() if k in RUN_RECORD_KEYS or k.startswith("set_by_")}
+
+
 def row_from_records(
     series_file: Path,
     done: Mapping[str, Any],
@@ -345,7 +363,7 @@ def row_from_records(
         wall_s=done.get("wall_s"),
         truncated=int(bool(done.get("truncated"))),
     )
-    row.update({k: done[k] for k in ("redone_for_speed", "redone_for_target") if k in done})
+    row.update(run_records(done))
     if done.get("jammed"):
         mark_jammed(row, float(done.get("strain", math.nan)))
     return row

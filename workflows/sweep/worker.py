@@ -31,7 +31,7 @@ from observers.loops import Loops
 from observers.rheology import Rheology
 from observers.rigidity import Rigidity
 from workflows.build import build_simulation
-from workflows.run_folder import LOCK_NAME, RunLock
+from workflows.run_folder import LOCK_NAME, RunLock, loopdem_version
 from workflows.runner import attach_checkpoints
 from workflows.sweep import store as sweep_store
 from workflows.sweep.table import mark_jammed, point_row, row_from_records
@@ -363,14 +363,9 @@ def _run_segment(
         row.update(
             steps=sim.state.step, wall_s=time.perf_counter() - started, truncated=int(truncated)
         )
-        counters = getattr(sim.integrator, "counters", None)
-        redos = {}
-        if counters is not None and sim.integrator.springs == "implicit":
-            redos = {
-                "redone_for_speed": counters.redone_for_speed,
-                "redone_for_target": counters.redone_for_target,
-            }
-        row.update(redos)
+        # the counters are of this segment (a resumed point's start again at zero)
+        records = {"loopdem_version": loopdem_version(), **sim.integrator.counters.as_dict()}
+        row.update(records)
         if jammed:
             mark_jammed(row, sim.state.strain)
         _write_json(folder / "summary.json", row)
@@ -386,7 +381,7 @@ def _run_segment(
                 "jammed": jammed,
                 "walltime": task.walltime,
                 "wall_s": row["wall_s"],
-                **redos,
+                **records,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             },
         )
