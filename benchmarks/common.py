@@ -67,7 +67,12 @@ def time_steps(
 
 
 #: engine modules whose section timers (``sim.timers``) read ``perf_counter``
-TIMED_MODULES = ("framework.simulation", "framework.dynamics", "framework.resistance")
+TIMED_MODULES = (
+    "framework.simulation",
+    "framework.dynamics",
+    "framework.resistance",
+    "framework.integrators",
+)
 
 
 def time_sections_in_process_time() -> None:

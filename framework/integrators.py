@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from time import perf_counter
 from typing import Literal, Protocol
 
 import numpy as np
@@ -18,6 +19,7 @@ from framework.forces import ContactModel, Motion
 from framework.neighbours import Pairs
 from framework.state import NOT_FRICTIONAL, STATIC, ContactStore, State
 from framework.step_bounds import pair_rates, relative_step
+from framework.timing import Timers
 
 StepRuleKind = Literal["displacement", "relative"]
 
@@ -146,12 +148,15 @@ class Steppable(Protocol):
         Step [1/gd0] the springs of the next motion are integrated over (0: explicit).
     contact_model : ContactModel or None
         The scene's contact model.
+    timers : Timers
+        Seconds per section of the step (the relative rule adds ``step_rule``).
     """
 
     state: State
     step_rule: StepRule
     spring_step: float
     contact_model: ContactModel | None
+    timers: Timers
 
     def motion(self) -> Motion:
         """Velocities and stresses at the current configuration."""
@@ -530,6 +535,7 @@ def _wanted_step(sim: Steppable, motion: Motion, sliding: np.ndarray | None) -> 
     rule = sim.step_rule
     if rule.kind == "displacement" or rule.fixed_dt is not None:
         return rule.step_size(motion.max_speed, max_sliding_speed(sliding), motion.shear_rate)
+    started = perf_counter()
     pairs = sim.pairs
     gap_rate, turn_rate = pair_rates(pairs, motion.velocity, motion.shear_rate)
     skin_distance, reach = sim.neighbour_reach()
@@ -546,6 +552,7 @@ def _wanted_step(sim: Steppable, motion: Motion, sliding: np.ndarray | None) -> 
         skin_distance,
         reach,
     )
+    sim.timers.add("step_rule", perf_counter() - started)
     return rule.clamp(dt, bound)
 
 

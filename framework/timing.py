@@ -4,7 +4,8 @@ Sections used by the engine: ``neighbours``, ``contacts`` (create/break, frictio
 law), ``model:<name>`` (each model's contribution: pair kernels, blocks, forcing),
 ``pattern`` (sparse pattern and symbolic analysis, once per candidate list),
 ``assembly``, ``factorization``, ``solve``, ``stress`` (induced stresses, shear
-rate), ``integrate`` (moving particles, stretch update), ``observers``.
+rate), ``integrate`` (moving particles, stretch update), ``step_rule`` (the relative
+rule's per-pair bounds), ``observers``.
 """
 
 from __future__ import annotations

@@ -805,3 +805,36 @@ def test_local_workers_share_out_the_solver_threads(monkeypatch):
         client.close()
         cluster.close()
     assert sorted(seen.values()) == ["1", "1"]
+
+
+def test_a_point_stopped_in_another_clone_continues_from_the_store(tmp_path, client):
+    """An unfinished point's checkpoint in the store (in-progress/) is continued, not rerun.
+
+    A finished run's previous checkpoint (strain 0.018 of 0.02, checkpoints every 0.006)
+    stands for the checkpoint a stopped sweep left in the store; a fresh run folder
+    continues from it
+    and gives the row of the uninterrupted run (resume is bit-identical).
+    """
+    from workflows.sweep import store as sweep_store
+
+    checkpoints = {"strain": 0.02, "checkpoints": {"strain_fraction": 0.3}}  # 0.006, ...
+    scene = {**TINY_SCENE, "run": checkpoints}
+    sweep = tiny_sweep(scene=scene, grid={"control.stress": [3.0]})
+    whole = run_sweep(sweep, tmp_path / "whole", client=client, progress=False)
+    (point_id,) = whole.completed
+    folder = tmp_path / "whole" / "points" / point_id
+    store = tmp_path / "store"
+    assert sweep_store.save_progress(store, point_id, folder)
+    assert not sweep_store.save_progress(store, point_id, folder)  # not further along
+    progress = store / "in-progress" / f"{point_id}.checkpoint.npz"
+    # the run's checkpoint before its end (strain 0.018) stands for a stopped point's
+    (folder / "checkpoint.prev.npz").replace(progress)
+    stored = tiny_sweep(scene=scene, grid={"control.stress": [3.0]}, store=str(store))
+    again = run_sweep(stored, tmp_path / "clone", client=client, progress=False)
+    assert again.completed == [point_id]
+    done = json.loads((tmp_path / "clone" / "points" / point_id / "done.json").read_text())
+    assert done["resumed_from_strain"] == pytest.approx(0.018)
+    keys = [k for k in whole.rows[0] if k.endswith(("_mean", "_err"))]
+    assert {k: again.rows[0][k] for k in keys} == {k: whole.rows[0][k] for k in keys}
+    assert not progress.exists()  # finished: stored, the in-progress copy dropped
+    assert (store / "points" / f"{point_id}.json").is_file()

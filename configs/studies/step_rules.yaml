@@ -55,6 +55,10 @@ points:
   - {integrator.springs: implicit, particles.area_fraction: 0.77, control.stress: 100.0, integrator.error_tolerance: 1.0e-4}
   - {integrator.springs: implicit, particles.area_fraction: 0.77, control.stress: 100.0, integrator.error_tolerance: 3.0e-4}
   - {particles.area_fraction: 0.77, control.stress: 100.0, integrator.springs: explicit, integrator.dt_max: 2.857e-4}
+  # today's setting for thickened states (implicit, disp_max 1e-3) with its CPU time
+  # measured in this study, at the two thickened scenes
+  - {integrator.springs: implicit, control.stress: 30.0}
+  - {integrator.springs: implicit, models.linear_spring_contact.friction.mu: 10.0, control.stress: 10.0}
 analysis:
   transient: 1.0
   blocks: 10

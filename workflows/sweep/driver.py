@@ -90,10 +90,25 @@ def _update_store(
         sweep_store.save(
             sweep.store, point.id, folder, jsonable(dict(row)), json.loads(marker.read_text())
         )
+        sweep_store.drop_progress(sweep.store, point.id)
         stored.add(point.id)
     kept = [rows[p.id] for p in points if p.id in stored and p.id in rows]
     if kept:
         write_table(kept, sweep.store, parquet=False, stem=sweep.name)
+
+
+def _save_progress(
+    sweep: SweepConfig,
+    points: Sequence[SweepPoint],
+    out: Path,
+    rows: Mapping[str, Mapping[str, Any]],
+) -> None:
+    """Keep the latest checkpoint of every unfinished point in the store (a clone continues it)."""
+    if sweep.store is None:
+        return
+    for point in points:
+        if rows.get(point.id, {}).get("status") not in ("completed", "jammed"):
+            sweep_store.save_progress(sweep.store, point.id, out / "points" / point.id)
 
 
 class _Progress:
@@ -332,21 +347,25 @@ def run_sweep(
         def partial_table() -> None:  # the table so far, after every finished point
             write_table([rows[p.id] for p in points if p.id in rows], out)
             _update_store(sweep, points, out, rows, stored)
+            _save_progress(sweep, pending, out, rows)
 
-        _run_pending(
-            sweep,
-            pending,
-            out,
-            client,
-            workers,
-            progress_interval,
-            stream,
-            rows,
-            stored,
-            result,
-            partial_table,
-            point_walltime,
-        )
+        try:
+            _run_pending(
+                sweep,
+                pending,
+                out,
+                client,
+                workers,
+                progress_interval,
+                stream,
+                rows,
+                stored,
+                result,
+                partial_table,
+                point_walltime,
+            )
+        finally:  # also when interrupted: the stopped points' checkpoints go to the store
+            _save_progress(sweep, pending, out, rows)
     result.rows = [rows[p.id] for p in points if p.id in rows]
     result.table, _ = write_table(result.rows, out)
     _update_store(sweep, points, out, rows, stored)

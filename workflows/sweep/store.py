@@ -3,7 +3,10 @@
 A sweep file's ``store:`` names a folder (kept in version control); every point that
 finishes is copied there as its row, its done marker and its per-sample records
 (:func:`save`), and a later sweep skips every point the store holds for its scene
-(:func:`lookup`). The layout is in ``docs/sweeps.md``.
+(:func:`lookup`). A point still running keeps its latest checkpoint there too
+(:func:`save_progress`, ``in-progress/<id>.checkpoint.npz``), so that a fresh clone
+continues it where it stopped (:func:`progress_checkpoint`) instead of starting it
+again. The layout is in ``docs/sweeps.md``.
 """
 
 from __future__ import annotations
@@ -14,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from framework.checkpoint import Checkpoint, find_checkpoint, read_checkpoint
 from framework.config import SceneConfig
+from framework.errors import ConfigError
 from framework.json_data import jsonable
 from workflows.sweep.table import row_from_records
 
@@ -124,3 +129,73 @@ def save(
     text = json.dumps(record, indent=1, sort_keys=True, allow_nan=False)
     temporary.write_text(text + "\n")
     temporary.replace(path)
+
+
+#: the store's folder of unfinished points' checkpoints
+PROGRESS_FOLDER = "in-progress"
+
+
+def _progress_path(store: Path, point_id: str) -> Path:
+    return store / PROGRESS_FOLDER / f"{point_id}.checkpoint.npz"
+
+
+def save_progress(store: Path, point_id: str, folder: Path) -> bool:
+    """Copy an unfinished point's latest intact checkpoint into the store.
+
+    Parameters
+    ----------
+    store : Path
+        The store folder.
+    point_id : str
+        The point's id.
+    folder : Path
+        The point's run folder.
+
+    Returns
+    -------
+    bool
+        Whether a checkpoint was copied (False when the folder has none, or only
+        damaged ones, or the store already holds one as far along).
+    """
+    try:
+        checkpoint = find_checkpoint(folder)
+    except ConfigError:
+        return False
+    if checkpoint is None:
+        return False
+    target = _progress_path(store, point_id)
+    previous = _readable(target)
+    if previous is not None and previous.step >= checkpoint.step:
+        return False
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = target.with_name(target.name + ".tmp")
+    shutil.copyfile(checkpoint.path, temporary)
+    temporary.replace(target)
+    return True
+
+
+def progress_checkpoint(store: Path, point_id: str, scene_hash: str) -> Path | None:
+    """The store's checkpoint of an unfinished point, if it is intact and of this scene.
+
+    ``scene_hash`` is the checkpoint digest of the point's scene
+    (:func:`framework.scene_hash.checkpoint_hash`).
+    """
+    path = _progress_path(store, point_id)
+    checkpoint = _readable(path)
+    if checkpoint is None or checkpoint.header.get("scene_hash") != scene_hash:
+        return None
+    return path
+
+
+def drop_progress(store: Path, point_id: str) -> None:
+    """Forget a point's in-progress checkpoint (it finished)."""
+    _progress_path(store, point_id).unlink(missing_ok=True)
+
+
+def _readable(path: Path) -> Checkpoint | None:
+    if not path.is_file():
+        return None
+    try:
+        return read_checkpoint(path)
+    except ConfigError:
+        return None

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from analysis.loops import decompose
-from framework.checkpoint import Checkpoint, find_checkpoint, restore
+from framework.checkpoint import CHECKPOINT_NAME, Checkpoint, find_checkpoint, restore
 from framework.config import SceneConfig, dump_scene, parse_scene
 from framework.errors import ConfigError, RunInterrupted
 from framework.json_data import jsonable
@@ -217,6 +217,18 @@ def _checkpoint_to_resume(folder: Path, scene: SceneConfig) -> Any:
     return checkpoint
 
 
+def _checkpoint_from_store(
+    store: Path, point_id: str, folder: Path, scene: SceneConfig
+) -> Checkpoint | None:
+    """The store's in-progress checkpoint of the point, copied into its folder, else None."""
+    source = sweep_store.progress_checkpoint(store, point_id, checkpoint_hash(scene))
+    if source is None:
+        return None
+    _clear(folder, keep=["scene.yaml", LOCK_NAME])
+    shutil.copyfile(source, folder / CHECKPOINT_NAME)
+    return _checkpoint_to_resume(folder, scene)
+
+
 class SweepCancelled(RunInterrupted):
     """The client of the sweep cancelled it (Ctrl-C): the point stopped with a checkpoint."""
 
@@ -305,6 +317,8 @@ def run_point(task: PointTask) -> dict[str, Any]:
 def _run_point_in(folder: Path, scene: SceneConfig, task: PointTask, started: float) -> dict:
     """:func:`run_point` once the folder is locked and the point is not finished."""
     checkpoint = _checkpoint_to_resume(folder, scene)
+    if checkpoint is None and task.store is not None:  # continued from another clone's run
+        checkpoint = _checkpoint_from_store(Path(task.store), task.point_id, folder, scene)
     if checkpoint is None:
         _clear(folder, keep=["scene.yaml", LOCK_NAME])
     (folder / "scene.yaml").write_text(dump_scene(scene))
