@@ -228,7 +228,12 @@ def compare(records: list[dict]) -> list[dict]:
 
 
 def chi_squared(records: list[dict]) -> list[dict]:
-    """Per setting: chi^2 of its distances over every scene and observable, and its p-value."""
+    """Per setting: chi^2 of its distances over every scene and observable, and its p-value.
+
+    Only runs that flowed to their end count (a jammed run's averages are not those of
+    the flowing state); the three observables of one run are correlated, so the
+    p-value is indicative.
+    """
     from scipy.stats import chi2
 
     summary = []
@@ -236,7 +241,7 @@ def chi_squared(records: list[dict]) -> list[dict]:
         distances = [
             r[f"{label}_sigmas"]
             for r in records
-            if r["setting"] == setting
+            if r["setting"] == setting and r["status"] == "completed"
             for _, label in OBSERVABLES
             if math.isfinite(r[f"{label}_sigmas"])
         ]
@@ -291,11 +296,13 @@ def plot_study(records: list[dict]) -> Path:
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("Relative step rule, displacement rule, error control: cost against accuracy")
     fig.tight_layout()
-    return save_figure(fig, "step_rules")
+    return save_figure(fig, "step_rules.png")
 
 
 def study(folder: Path) -> None:
-    records = compare(study_records(folder))
+    records = study_records(folder)
+    scenes = {(r["phi"], r["mu"], r["sigma"]) for r in records if r["source"] == "this study"}
+    records = compare([r for r in records if (r["phi"], r["mu"], r["sigma"]) in scenes])
     records.sort(key=lambda r: (r["phi"], r["mu"], r["sigma"], r["setting"]))
     print(machine_note())
     print_table(STUDY_HEADERS, [[r[h] for h in STUDY_HEADERS] for r in records])

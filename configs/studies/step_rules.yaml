@@ -39,6 +39,10 @@ points:
   - {integrator.springs: implicit, control.stress: 10.0, integrator.step_rule: relative, integrator.relative_tolerance: 0.2}
   - {integrator.springs: implicit, control.stress: 10.0, integrator.step_rule: relative, integrator.relative_tolerance: 0.4}
   - {integrator.springs: implicit, control.stress: 10.0, integrator.error_tolerance: 3.0e-4}
+  # today's setting for thickened states (implicit, disp_max 1e-3) with its CPU time
+  # measured in this study, at the two thickened scenes
+  - {integrator.springs: implicit, control.stress: 30.0}
+  - {integrator.springs: implicit, models.linear_spring_contact.friction.mu: 10.0, control.stress: 10.0}
   # phi 0.78, mu 1 at sigma~ 3 and 0.3: no slower than today below the thickened states
   - {integrator.springs: implicit, control.stress: 3.0, integrator.step_rule: relative, integrator.relative_tolerance: 0.1}
   - {integrator.springs: implicit, control.stress: 3.0, integrator.step_rule: relative, integrator.relative_tolerance: 0.2}
@@ -55,10 +59,6 @@ points:
   - {integrator.springs: implicit, particles.area_fraction: 0.77, control.stress: 100.0, integrator.error_tolerance: 1.0e-4}
   - {integrator.springs: implicit, particles.area_fraction: 0.77, control.stress: 100.0, integrator.error_tolerance: 3.0e-4}
   - {particles.area_fraction: 0.77, control.stress: 100.0, integrator.springs: explicit, integrator.dt_max: 2.857e-4}
-  # today's setting for thickened states (implicit, disp_max 1e-3) with its CPU time
-  # measured in this study, at the two thickened scenes
-  - {integrator.springs: implicit, control.stress: 30.0}
-  - {integrator.springs: implicit, models.linear_spring_contact.friction.mu: 10.0, control.stress: 10.0}
 analysis:
   transient: 1.0
   blocks: 10
