@@ -297,7 +297,8 @@ def directory_as(*args: str) -> Callable[[Path], Outcome]:
 
 
 def lfdem_cut(folder: Path) -> Outcome:
-    from framework.initial import random_packing, write_lfdem_configuration
+    from framework.configuration_files import write_lfdem_configuration
+    from framework.packing import random_packing
 
     path = folder / "start.dat"
     write_lfdem_configuration(path, random_packing(40, 0.75, seed=2))

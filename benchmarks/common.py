@@ -11,7 +11,7 @@ import numpy as np
 
 from framework.box import LeesEdwardsBox
 from framework.control import StressControl
-from framework.initial import random_packing
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from framework.state import State
 from models.contact import ContactDashpot, LinearSpringContact

@@ -1,4 +1,4 @@
-"""Timings of :func:`framework.initial.random_packing` and of its neighbour search.
+"""Timings of :func:`framework.packing.random_packing` and of its neighbour search.
 
 Run ``python -m benchmarks.initial_packing [--quick]``. Prints two tables:
 
@@ -19,8 +19,8 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from framework.initial import NEIGHBOUR_SKIN, minimum_surface_gap, random_packing
 from framework.neighbours_kernels import search_pairs
+from framework.packing import NEIGHBOUR_SKIN, minimum_surface_gap, random_packing
 
 
 def cell_list_pairs(positions, radii, lx, ly, skin):

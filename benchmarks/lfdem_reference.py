@@ -18,8 +18,8 @@ import numpy as np
 
 from benchmarks.common import print_table
 from framework.box import LeesEdwardsBox
+from framework.configuration_files import read_lfdem_configuration
 from framework.control import StressControl
-from framework.initial import read_lfdem_configuration
 from framework.simulation import Simulation
 from framework.state import State
 from models.contact import ContactDashpot, LinearSpringContact

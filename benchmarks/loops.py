@@ -3,7 +3,7 @@
 Run ``python -m benchmarks.loops`` (about two minutes on two cores). For each
 system size N and target mean degree it builds a dense random bidisperse packing
 (radii 1 and 1.4 in equal areas, area fraction 0.82, periodic box, from
-:func:`framework.initial.random_packing`), takes as edges the ``N * degree / 2``
+:func:`framework.packing.random_packing`), takes as edges the ``N * degree / 2``
 pairs with the smallest surface gaps (a frictional network of that degree made of
 the closest contacts), and reports:
 
@@ -25,8 +25,8 @@ import numpy as np
 
 from analysis.loops import METHODS, decompose
 from framework.box import LeesEdwardsBox
-from framework.initial import random_packing
 from framework.neighbours import find_pairs
+from framework.packing import random_packing
 from framework.snapshot import BoxView, ContactView, Snapshot
 from observers.loops import Loops
 
@@ -39,7 +39,7 @@ FIGURE = Path(__file__).resolve().parent.parent / "docs" / "figures" / "loops_be
 
 
 def dense_packing(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """A relaxed random bidisperse packing (:func:`framework.initial.random_packing`).
+    """A relaxed random bidisperse packing (:func:`framework.packing.random_packing`).
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """loopdem and LF_DEM side by side: same configuration, parameters and strain window.
 
-For each N a random packing (``framework.initial.random_packing``) is written in
+For each N a random packing (``framework.packing.random_packing``) is written in
 LF_DEM's format (``write_lfdem_configuration``) and read back by loopdem, so both
 codes start from the same doubles. Scene (issue 17): stress control at sigma~
 (``-s SIGMAcl``), Critical Load Model friction mu, kn (kt = kn/2, in F0/a), tangential
@@ -72,15 +72,11 @@ import numpy as np
 
 from benchmarks.common import FIGURES, machine_note, print_table, save_figure, write_csv
 from framework.box import LeesEdwardsBox
+from framework.configuration_files import read_lfdem_configuration, write_lfdem_configuration
 from framework.control import Control, RateControl, StressControl
-from framework.initial import (
-    Packing,
-    random_packing,
-    read_lfdem_configuration,
-    write_lfdem_configuration,
-)
 from framework.integrators import Euler, StepRule
 from framework.observer import Observer
+from framework.packing import Packing, random_packing
 from framework.simulation import Simulation
 from framework.state import State
 from models.contact import ContactDashpot, LinearSpringContact

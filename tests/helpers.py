@@ -13,7 +13,24 @@ import yaml
 
 from framework.box import LeesEdwardsBox
 from framework.config import parse_scene
+from framework.packing import Packing
 from framework.state import State
+
+#: LF_DEM's initial configuration of the reference run (a copy of shared/reference/)
+REFERENCE_CONFIGURATION = (
+    Path(__file__).parent / "data" / "lfdem_phi076" / "D2N500VF0.76Bidi1.4_0.5Square_1_.dat"
+)
+#: Box side of that configuration [a], as LF_DEM printed it (15 significant digits).
+REFERENCE_SIDE = 52.3209769609579
+
+
+def brute_force_gaps(packing: Packing) -> np.ndarray:
+    """Surface gaps of every pair i < j at the periodic minimal image [a]."""
+    i, j = np.triu_indices(packing.n_particles, k=1)
+    box = np.array([packing.lx, packing.ly])
+    separation = packing.positions[j] - packing.positions[i]
+    separation -= box * np.round(separation / box)
+    return np.hypot(separation[:, 0], separation[:, 1]) - packing.radii[i] - packing.radii[j]
 
 
 def make_state(positions, radii, lx=20.0, ly=20.0, offset=0.0):

@@ -16,8 +16,8 @@ from helpers import make_state
 from framework.checkpoint import checksum, read_checkpoint, restore
 from framework.control import StressControl
 from framework.errors import ConfigError, InstabilityError, LoopdemWarning, RunInterrupted
-from framework.initial import random_packing
 from framework.integrators import StepRule
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from models.contact import ContactDashpot, LinearSpringContact
 from models.friction import CriticalLoad

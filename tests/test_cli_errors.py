@@ -17,7 +17,8 @@ import yaml
 from helpers import small_contact_scene
 
 import workflows.memory_estimate as memory_estimate
-from framework.initial import random_packing, write_lfdem_configuration
+from framework.configuration_files import write_lfdem_configuration
+from framework.packing import random_packing
 from observers.log_reader import read_run
 from workflows.cli import main
 

@@ -12,8 +12,9 @@ import yaml
 from helpers import clm_models
 
 from framework.config import dump_scene, load_scene, parse_scene
+from framework.configuration_files import save_packing
 from framework.errors import ConfigError
-from framework.initial import random_packing, save_packing
+from framework.packing import random_packing
 from workflows.build import build_simulation
 from workflows.cli import main
 

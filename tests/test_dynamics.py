@@ -10,9 +10,9 @@ from helpers import make_state, random_state
 
 from framework.control import RateControl, StressControl
 from framework.errors import InstabilityError
-from framework.initial import random_packing
 from framework.integrators import Euler, PredictorCorrector, StepRule
 from framework.observer import Observer
+from framework.packing import random_packing
 from framework.resistance import build_pattern
 from framework.simulation import Simulation
 from models.contact import ContactDashpot, LinearSpringContact

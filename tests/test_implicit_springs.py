@@ -21,8 +21,8 @@ from framework.config import load_scene, parse_scene
 from framework.control import RateControl, StressControl
 from framework.errors import ConfigError, InstabilityError
 from framework.forces import Evaluation
-from framework.initial import random_packing
 from framework.integrators import Euler, StepRule
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from framework.state import STATIC, ContactStore
 from framework.units import STRESS_TO_SIGMA0

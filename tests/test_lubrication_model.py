@@ -10,8 +10,9 @@ import pytest
 from helpers import make_state
 
 from framework.box import LeesEdwardsBox
+from framework.configuration_files import read_lfdem_configuration
 from framework.control import RateControl, StressControl
-from framework.initial import random_packing, read_lfdem_configuration
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from framework.state import State
 from models.contact import ContactDashpot, LinearSpringContact

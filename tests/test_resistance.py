@@ -8,7 +8,7 @@ from helpers import make_state
 
 import framework.resistance as resistance
 from framework.control import StressControl
-from framework.initial import random_packing
+from framework.packing import random_packing
 from framework.resistance import ResistanceSolver
 from framework.simulation import Simulation
 from models.contact import ContactDashpot, LinearSpringContact

@@ -18,8 +18,8 @@ from helpers import make_state
 import observers.loops as loops_module
 from framework.control import RateControl, StressControl
 from framework.errors import InstabilityError, LoopdemError
-from framework.initial import random_packing
 from framework.integrators import Euler, PredictorCorrector, StepRule
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from models.contact import ContactDashpot, LinearSpringContact
 from models.friction import CriticalLoad

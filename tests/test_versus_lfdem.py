@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from benchmarks.versus_lfdem import Scene, loopdem_run, loopdem_simulation, window_viscosity
+from framework.configuration_files import write_lfdem_configuration
 from framework.control import RateControl, StressControl
-from framework.initial import random_packing, write_lfdem_configuration
+from framework.packing import random_packing
 from models.contact import LinearSpringContact
 from models.friction import CriticalLoad
 

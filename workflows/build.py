@@ -39,17 +39,18 @@ from framework.state import State
 
 def initial_state(scene: SceneConfig) -> State:
     """The initial :class:`State` of a scene (random packing or file)."""
-    from framework import initial
+    from framework.configuration_files import load_configuration
+    from framework.packing import random_packing
 
     p = scene.particles
     if p.file is not None:
         if not Path(p.file).is_file():
             raise ConfigError(f"particles.file: initial configuration {str(p.file)!r} not found")
-        packing = initial.load_configuration(p.file)
+        packing = load_configuration(p.file)
     else:
         assert p.n is not None and p.area_fraction is not None
         try:
-            packing = initial.random_packing(
+            packing = random_packing(
                 p.n,
                 p.area_fraction,
                 size_ratio=p.size_ratio,

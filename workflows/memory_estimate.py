@@ -13,7 +13,7 @@ are upper envelopes of the peak resident memory that ``python -m
 benchmarks.memory_estimate`` measures (the interpreter and libraries, the
 packing build, the state and pair tables, the first steps with the matrix; its
 docstring has the table). N comes from ``particles.n`` or, for a configuration
-file, from its header (:func:`framework.initial.configuration_size`).
+file, from its header (:func:`framework.configuration_files.configuration_size`).
 
 ``loopdem run`` and ``loopdem validate`` refuse a scene whose estimate exceeds
 the machine's memory (the physical memory, or the cgroup limit when lower)
@@ -50,7 +50,7 @@ def particle_count(scene: SceneConfig) -> int:
     """
     if scene.particles.n is not None:
         return scene.particles.n
-    from framework.initial import configuration_size
+    from framework.configuration_files import configuration_size
 
     assert scene.particles.file is not None
     return configuration_size(scene.particles.file)

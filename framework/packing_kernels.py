@@ -1,7 +1,7 @@
-"""Numba kernels of the packing build (:mod:`framework.initial`): overlaps, FIRE, hard disks.
+"""Numba kernels of the packing build (:mod:`framework.packing`): overlaps, FIRE, hard disks.
 
 Everything in units of the small radius ``a``, positions in the periodic box
-``[0, lx) x [0, ly)`` with offset 0. :func:`framework.initial.random_packing`
+``[0, lx) x [0, ly)`` with offset 0. :func:`framework.packing.random_packing`
 calls them in pieces (so that Ctrl-C stops the build between two calls).
 """
 
