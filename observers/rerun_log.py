@@ -1,10 +1,12 @@
-"""The :class:`RerunLog` observer and the drawing of samples into rerun recordings.
+"""The :class:`RerunLog` observer and the rerun recording it writes: entities, timelines, layout.
 
 The drawing works on :class:`observers.log_format.Sample`, the same object the MCAP
 log stores, so a live recording (:class:`RerunLog`) and one rebuilt from an MCAP log
 (:func:`workflows.replay.replay`) are drawn by the same code (:class:`RunRecording`)
-from the same numbers. What a user sees at the first open was checked in the real viewer
-(``python -m workflows.viewer_screenshot``, ``tests/test_rerun_viewer.py``).
+from the same numbers. What is drawn -- segments, polygons, meshes and colours -- is
+computed by the pure functions of :mod:`observers.drawing` (tested without rerun);
+this module logs it. What a user sees at the first open was checked in the real
+viewer (``python -m workflows.viewer_screenshot``, ``tests/test_rerun_viewer.py``).
 
 Timelines
 ---------
@@ -30,12 +32,12 @@ whole, and room for the legends on the right), so the two line up.
     point y down).
 ``/sim/box``, ``/sim/particles``
     The box outline; particles as filled circles at their true radius, coloured by
-    size class (:func:`size_class_colours`).
+    size class (:func:`observers.drawing.size_class_colours`).
 ``/sim/contacts/frictional``, ``/sim/contacts/other``
     Contacts as segments between centres drawn over the disks, frictional ones
     red, the others grey (the seed's Fig. 1a); a contact across the periodic
     boundary is two halves, one from each particle to the contact midpoint
-    (:func:`contact_segments`).
+    (:func:`observers.drawing.contact_segments`).
 ``/sim/legend``
     What the two contact colours mean.
 ``/loops/camera``
@@ -45,11 +47,12 @@ whole, and room for the legends on the right), so the two line up.
     particle view, which a 3D view's perspective camera cannot be.
 ``/loops/order_<l>``
     The loops of order ``l`` as filled polygons, one ``Mesh3D`` per order,
-    coloured purple -> yellow by order (viridis, :func:`loop_order_colours`; the
-    seed's Fig. 1b/c). Each polygon is triangulated by ear clipping
-    (:func:`triangulate`; a fan would break on the non-convex loops that occur)
-    and drawn whole at the periodic image that puts its centroid in the box. One
-    entity per order makes the orders individually switchable in the viewer.
+    coloured purple -> yellow by order (viridis,
+    :func:`~observers.drawing.loop_order_colours`; the seed's Fig. 1b/c). Each
+    polygon is triangulated by ear clipping (:func:`observers.drawing.triangulate`;
+    a fan would break on the non-convex loops that occur) and drawn whole at the
+    periodic image that puts its centroid in the box. One entity per order makes
+    the orders individually switchable in the viewer.
 ``/loops/network``, ``/loops/box``, ``/loops/legend``
     The frictional contacts as thin quads over the polygons (so adjacent loops of
     one order stay apart), the box, and a legend of one swatch per order;
@@ -58,8 +61,8 @@ whole, and room for the legends on the right), so the two line up.
 ``/loops/rigid_clusters``
     With a rigidity observer: the frictional contacts inside rigid clusters (both
     particles carry the same cluster label) as thick quads coloured by cluster
-    (:func:`rigid_cluster_colours`), over the loop polygons; switch it off in the
-    viewer to see the polygons alone.
+    (:func:`observers.drawing.rigid_cluster_colours`), over the loop polygons;
+    switch it off in the viewer to see the polygons alone.
 ``/plots/eta_r``, ``/plots/Z``, ``/plots/loops``
     Scalar plots against the timelines, at the scalar rate (``scalars_every``,
     as the MCAP log's ``/rheology/fine``): the instantaneous relative viscosity,
@@ -69,14 +72,16 @@ whole, and room for the legends on the right), so the two line up.
 Adding an entity
 ----------------
 A new observer's drawing goes in a method of :class:`RunRecording` called from
-:meth:`RunRecording.log_sample`, and in the module docstring. In the particle view,
+:meth:`RunRecording.log_sample`, and in the module docstring; its geometry, as a
+pure function with a test, in :mod:`observers.drawing`. In the particle view,
 log 2D archetypes under ``/sim/<name>`` in box coordinates (the y flip applies),
 with a ``draw_order`` that places it among :data:`DRAW_ORDER`. In the loop view,
-log ``Mesh3D`` under ``/loops/<name>`` with vertices from :func:`plane_vertices`
-at a depth of :data:`LOOP_PLANE` (smaller is in front): filled polygons with
-:func:`polygon_mesh`, segments with :func:`segment_quads`. rerun draws 3D lines
-and points wrongly through the pinhole, so use meshes there. A new plot is a
-``/plots/<name>`` entity and a ``TimeSeriesView`` in :func:`default_blueprint`.
+log ``Mesh3D`` under ``/loops/<name>`` with vertices from
+:func:`~observers.drawing.plane_vertices` at a depth of :data:`LOOP_PLANE` (smaller
+is in front): filled polygons with :func:`~observers.drawing.polygon_mesh`, segments
+with :func:`~observers.drawing.segment_quads`. rerun draws 3D lines and points
+wrongly through the pinhole, so use meshes there. A new plot is a ``/plots/<name>``
+entity and a ``TimeSeriesView`` in :func:`default_blueprint`.
 
 The default blueprint saved in the recording (:func:`default_blueprint`) stacks the
 particle view above the loop view on the left and the three plots on the right,
@@ -95,12 +100,25 @@ from typing import Any
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-from matplotlib import colormaps
-from numba import njit
 
-from framework.box import LeesEdwardsBox
 from framework.observer import Observer, RunContext, RunSummary, SampleSchedule
 from framework.snapshot import Snapshot
+from observers.drawing import (
+    BOX_COLOUR,
+    FRICTIONAL_COLOUR,
+    LABEL_COLOUR,
+    NETWORK_COLOUR,
+    OTHER_CONTACT_COLOUR,
+    cluster_bonds,
+    contact_segments,
+    loop_order_colours,
+    loop_polygons,
+    polygon_mesh,
+    readable_on_dark,
+    rigid_cluster_colours,
+    segment_quads,
+    size_class_colours,
+)
 from observers.log_format import Sample, run_file
 from observers.log_records import rheology_record, sample_from_snapshot
 
@@ -108,21 +126,9 @@ __all__ = [
     "RerunLog",
     "RunRecording",
     "ViewFrame",
-    "cluster_bonds",
-    "contact_segments",
-    "contrast_ratio",
     "default_blueprint",
-    "loop_order_colours",
-    "loop_polygons",
     "open_recording",
-    "plane_vertices",
-    "polygon_mesh",
-    "readable_on_dark",
-    "rigid_cluster_colours",
-    "segment_quads",
-    "size_class_colours",
     "strain_ticks",
-    "triangulate",
 ]
 
 APPLICATION_ID = "loopdem"
@@ -136,16 +142,6 @@ FRAMES_PER_SECOND = 4.0
 #: with its own schema: 2.3 times the size); a killed run loses at most this much.
 FILE_FLUSH_SECONDS = 10.0
 FILE_FLUSH_BYTES = 4 << 20
-#: Colours of the particle size classes, smallest radius first (RGBA).
-SIZE_CLASS_PALETTE = np.array(
-    [[196, 206, 218, 255], [142, 160, 184, 255], [222, 203, 172, 255], [170, 190, 160, 255]],
-    dtype=np.uint8,
-)
-FRICTIONAL_COLOUR = (214, 39, 40, 255)
-OTHER_CONTACT_COLOUR = (70, 70, 70, 255)
-NETWORK_COLOUR = (30, 30, 30, 255)
-BOX_COLOUR = (0, 0, 0, 255)
-LABEL_COLOUR = (0, 0, 0, 255)
 #: Half-widths of the drawn lines [a].
 FRICTIONAL_RADIUS = 0.16
 OTHER_CONTACT_RADIUS = 0.06
@@ -159,391 +155,11 @@ LOOP_PLANE = {
 }  # fmt: skip
 #: Half-width of the bonds of rigid clusters [a].
 CLUSTER_RADIUS = 0.2
-#: Background of rerun's time series plots (measured on its screenshots) and the
-#: least contrast a series colour must have against it (WCAG's 4.5:1 for text).
-PLOT_BACKGROUND = (13, 16, 17)
-PLOT_CONTRAST = 4.5
 
 
 def strain_ticks(strain: float) -> int:
     """The ``strain_x1000`` timeline value of a strain: ``round(1000 strain)``, at least 0."""
     return max(0, round(strain * STRAIN_TICKS_PER_UNIT))
-
-
-def size_class_colours(radii: np.ndarray) -> np.ndarray:
-    """Colour of each particle by size class (distinct radii, smallest first).
-
-    Parameters
-    ----------
-    radii : (N,) float
-        Radii [a].
-
-    Returns
-    -------
-    (N, 4) uint8
-        RGBA colours from :data:`SIZE_CLASS_PALETTE` (cycled beyond four classes).
-    """
-    _, size_class = np.unique(np.round(radii, 9), return_inverse=True)
-    return SIZE_CLASS_PALETTE[size_class % len(SIZE_CLASS_PALETTE)]
-
-
-def loop_order_colours(orders: np.ndarray) -> np.ndarray:
-    """Colours of loop orders, purple (smallest) to yellow (largest), viridis.
-
-    Parameters
-    ----------
-    orders : (K,) int
-        Loop orders, ascending (e.g. 3 .. 8).
-
-    Returns
-    -------
-    (K, 4) uint8
-        RGBA colours.
-    """
-    position = np.linspace(0.0, 1.0, len(orders)) if len(orders) > 1 else np.zeros(1)
-    return np.round(colormaps["viridis"](position) * 255).astype(np.uint8)
-
-
-def rigid_cluster_colours(labels: np.ndarray) -> np.ndarray:
-    """Colour of each rigid-cluster label (tab20, cycled; the largest cluster first).
-
-    Parameters
-    ----------
-    labels : (K,) int
-        Cluster labels, >= 0 (:attr:`analysis.rigidity.RigidityDecomposition.particle_label`).
-
-    Returns
-    -------
-    (K, 4) uint8
-        RGBA colours.
-    """
-    palette = np.round(colormaps["tab20"](np.arange(20)) * 255).astype(np.uint8)
-    return palette[np.asarray(labels, dtype=np.int64) % len(palette)]
-
-
-def cluster_bonds(contacts: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """The contacts inside rigid clusters: frictional, both particles with one label.
-
-    Parameters
-    ----------
-    contacts : ndarray of CONTACT_DTYPE
-        The contacts.
-    labels : (N,) int
-        Cluster label of each particle (-1: none).
-
-    Returns
-    -------
-    (B,) int64
-        Rows of ``contacts``.
-    """
-    first, second = labels[contacts["i"]], labels[contacts["j"]]
-    return np.flatnonzero(contacts["frictional"] & (first >= 0) & (first == second))
-
-
-def _relative_luminance(rgb: np.ndarray) -> np.ndarray:
-    """WCAG relative luminance of sRGB colours (0 black .. 1 white)."""
-    channel = np.asarray(rgb, dtype=float)[..., :3] / 255.0
-    linear = np.where(channel <= 0.04045, channel / 12.92, ((channel + 0.055) / 1.055) ** 2.4)
-    return np.asarray(linear @ np.array([0.2126, 0.7152, 0.0722]))
-
-
-def contrast_ratio(colours: np.ndarray, background: tuple[int, int, int]) -> np.ndarray:
-    """WCAG contrast ratio ``(L_light + 0.05) / (L_dark + 0.05)`` of colours against a background.
-
-    Parameters
-    ----------
-    colours : (K, 3 or 4) uint8
-        Colours (alpha ignored).
-    background : (r, g, b)
-        Background colour.
-
-    Returns
-    -------
-    (K,) float
-        Ratios from 1 (no contrast) to 21 (black on white).
-    """
-    luminance = _relative_luminance(colours)
-    ground = float(_relative_luminance(np.array(background)))
-    return (np.maximum(luminance, ground) + 0.05) / (np.minimum(luminance, ground) + 0.05)
-
-
-def readable_on_dark(
-    colours: np.ndarray,
-    background: tuple[int, int, int] = PLOT_BACKGROUND,
-    contrast: float = PLOT_CONTRAST,
-) -> np.ndarray:
-    """The colours mixed with white just enough to reach a contrast on a dark background.
-
-    Parameters
-    ----------
-    colours : (K, 4) uint8
-        RGBA colours.
-    background : (r, g, b)
-        The dark background.
-    contrast : float
-        Required contrast ratio (:func:`contrast_ratio`).
-
-    Returns
-    -------
-    (K, 4) uint8
-        The same hues, lightened where needed (alpha kept).
-    """
-    out = np.array(colours, dtype=np.uint8, copy=True)
-    for k, colour in enumerate(out):
-        original = colour[:3].astype(float)
-        for share in np.linspace(0.0, 1.0, 101):  # smallest share of white that suffices
-            mixed = np.round(original + share * (255.0 - original)).astype(np.uint8)
-            if contrast_ratio(mixed[None], background)[0] >= contrast:
-                out[k, :3] = mixed
-                break
-    return out
-
-
-def contact_segments(
-    positions: np.ndarray, contacts: np.ndarray, box: tuple[float, float, float]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Segments that draw the contacts; a contact across the boundary gives two halves.
-
-    Parameters
-    ----------
-    positions : (N, 2) float
-        Particle centres in the box [a].
-    contacts : ndarray of CONTACT_DTYPE
-        The contacts (``i``, ``j`` and the minimal-image ``separation`` are used).
-    box : (lx, ly, offset)
-        The Lees–Edwards box [a].
-
-    Returns
-    -------
-    segments : (S, 2, 2) float
-        Segment end points [a]: ``x_i -> x_j`` when ``x_i + r`` is ``x_j`` (no
-        crossing), else ``x_i -> x_i + r/2`` and ``x_j -> x_j - r/2``.
-    contact : (S,) int64
-        The contact each segment belongs to.
-    """
-    start = positions[contacts["i"]]
-    end = positions[contacts["j"]]
-    separation = contacts["separation"]
-    crossing = np.hypot(*(start + separation - end).T) > 1e-9 * max(box[0], box[1])
-    whole = np.flatnonzero(~crossing)
-    split = np.flatnonzero(crossing)
-    half = 0.5 * separation[split]
-    segments = np.concatenate(
-        [
-            np.stack([start[whole], end[whole]], axis=1),
-            np.stack([start[split], start[split] + half], axis=1),
-            np.stack([end[split], end[split] - half], axis=1),
-        ]
-    )
-    return segments, np.concatenate([whole, split, split])
-
-
-def loop_polygons(
-    positions: np.ndarray, cycles: np.ndarray, box: tuple[float, float, float]
-) -> dict[int, np.ndarray]:
-    """Corner coordinates of each loop, unwrapped across the periodic boundary.
-
-    Parameters
-    ----------
-    positions : (N, 2) float
-        Particle centres in the box [a].
-    cycles : ndarray of cycle_dtype
-        One row per loop (order and padded node cycle).
-    box : (lx, ly, offset)
-        The Lees–Edwards box [a].
-
-    Returns
-    -------
-    dict[int, (n, l, 2) float]
-        For each order ``l`` present, the polygons' corners [a] in cyclic order,
-        following the minimal images of their sides, shifted by a box period so
-        that each centroid lies in the box.
-    """
-    lees_edwards = LeesEdwardsBox(*box)
-    polygons = {}
-    for order in np.unique(cycles["order"]):
-        nodes = cycles["nodes"][cycles["order"] == order, :order]
-        raw = positions[nodes[:, 1:]] - positions[nodes[:, :-1]]
-        sides, _ = lees_edwards.minimal_image(raw.reshape(-1, 2))
-        corners = np.concatenate(
-            [
-                positions[nodes[:, :1]],
-                positions[nodes[:, :1]] + np.cumsum(sides.reshape(raw.shape), axis=1),
-            ],
-            axis=1,
-        )
-        centroid = corners.mean(axis=1)
-        inside = centroid.copy()
-        lees_edwards.wrap(inside)
-        polygons[int(order)] = corners + (inside - centroid)[:, None, :]
-    return polygons
-
-
-@njit(cache=True)
-def _turn(xy: np.ndarray, a: int, b: int, c: int) -> float:
-    """Twice the signed area of triangle (a, b, c): > 0 when it turns left."""
-    return (xy[b, 0] - xy[a, 0]) * (xy[c, 1] - xy[a, 1]) - (xy[b, 1] - xy[a, 1]) * (
-        xy[c, 0] - xy[a, 0]
-    )
-
-
-@njit(cache=True)
-def _triangulate(polygons: np.ndarray) -> np.ndarray:
-    n_polygons, n_corners = polygons.shape[0], polygons.shape[1]
-    triangles = np.empty((n_polygons, n_corners - 2, 3), dtype=np.int64)
-    ring = np.empty(n_corners, dtype=np.int64)
-    for p in range(n_polygons):
-        xy = polygons[p]
-        area = 0.0
-        for t in range(n_corners):
-            u = (t + 1) % n_corners
-            area += xy[t, 0] * xy[u, 1] - xy[u, 0] * xy[t, 1]
-        for t in range(n_corners):  # walk counter-clockwise
-            ring[t] = t if area >= 0.0 else n_corners - 1 - t
-        left = n_corners
-        count = 0
-        while left > 3:
-            ear = 0  # degenerate (collinear) polygons: clip the first corner
-            for k in range(left):
-                a, b, c = ring[(k + left - 1) % left], ring[k], ring[(k + 1) % left]
-                if _turn(xy, a, b, c) <= 0.0:
-                    continue
-                blocked = False
-                for q in range(left):
-                    v = ring[q]
-                    if v == a or v == b or v == c:
-                        continue
-                    if _turn(xy, a, b, v) >= 0.0 and _turn(xy, b, c, v) >= 0.0:
-                        if _turn(xy, c, a, v) >= 0.0:
-                            blocked = True
-                            break
-                if not blocked:
-                    ear = k
-                    break
-            triangles[p, count, 0] = ring[(ear + left - 1) % left]
-            triangles[p, count, 1] = ring[ear]
-            triangles[p, count, 2] = ring[(ear + 1) % left]
-            count += 1
-            for q in range(ear, left - 1):
-                ring[q] = ring[q + 1]
-            left -= 1
-        triangles[p, count, 0] = ring[0]
-        triangles[p, count, 1] = ring[1]
-        triangles[p, count, 2] = ring[2]
-    return triangles
-
-
-def triangulate(polygons: np.ndarray) -> np.ndarray:
-    """Triangulate simple polygons (convex or not) by ear clipping.
-
-    Parameters
-    ----------
-    polygons : (n, l, 2) float
-        ``n`` polygons of ``l >= 3`` corners each, in cyclic order (either sense).
-
-    Returns
-    -------
-    (n, l - 2, 3) int64
-        Corner indices (``0 .. l - 1``) of each polygon's triangles, each
-        counter-clockwise; together they cover the polygon exactly once.
-
-    Examples
-    --------
-    An L-shaped hexagon, which a fan from corner 0 would cover wrongly:
-
-    >>> ell = np.array([[[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]], dtype=float)
-    >>> triangulate(ell).shape
-    (1, 4, 3)
-    """
-    return _triangulate(np.ascontiguousarray(polygons, dtype=np.float64))
-
-
-def plane_vertices(xy: np.ndarray, depth: float) -> np.ndarray:
-    """3D points at ``depth`` that the loop view's pinhole maps onto box coordinates ``xy``.
-
-    The pinhole at ``/loops/camera`` (focal length 1, looking along +z) sends
-    ``(x, y, z)`` to ``(x / z, y / z)``; scaling by the depth makes a layer in
-    front of another (smaller depth) project exactly onto the same place.
-
-    Parameters
-    ----------
-    xy : (..., 2) float
-        Box coordinates [a].
-    depth : float
-        Distance from the pinhole, > 0 (:data:`LOOP_PLANE`).
-
-    Returns
-    -------
-    (..., 3) float32
-        ``(depth x, depth y, depth)``.
-
-    Examples
-    --------
-    >>> plane_vertices(np.array([[2.0, 3.0]]), 0.5)
-    array([[1. , 1.5, 0.5]], dtype=float32)
-    """
-    xy = np.asarray(xy, dtype=float)
-    return np.concatenate([depth * xy, np.full((*xy.shape[:-1], 1), depth)], axis=-1).astype(
-        np.float32
-    )
-
-
-def polygon_mesh(polygons: np.ndarray, depth: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """One triangle mesh for polygons of one order, in a plane of constant depth.
-
-    Parameters
-    ----------
-    polygons : (n, l, 2) float
-        Polygon corners [a].
-    depth : float
-        Where the plane is: 0 gives the plane ``z = 0`` itself; a positive depth
-        places it in the loop view (:func:`plane_vertices`).
-
-    Returns
-    -------
-    vertices : (n l, 3) float32
-        Corner positions.
-    triangles : (n (l - 2), 3) uint32
-        Vertex indices of the triangles.
-    """
-    n, order = polygons.shape[:2]
-    flat = polygons.reshape(-1, 2)
-    if depth > 0:
-        vertices = plane_vertices(flat, depth)
-    else:
-        vertices = np.zeros((n * order, 3), dtype=np.float32)
-        vertices[:, :2] = flat
-    local = triangulate(polygons)
-    triangles = local + (order * np.arange(n))[:, None, None]
-    return vertices, triangles.reshape(-1, 3).astype(np.uint32)
-
-
-def segment_quads(segments: np.ndarray, half_width: float) -> np.ndarray:
-    """Rectangles of a given half-width around segments (thick lines as polygons).
-
-    Parameters
-    ----------
-    segments : (S, 2, 2) float
-        End points [a].
-    half_width : float
-        Half the line width [a].
-
-    Returns
-    -------
-    (S, 4, 2) float
-        The corners of each rectangle, counter-clockwise (a zero-length segment
-        gives a degenerate rectangle).
-
-    Examples
-    --------
-    >>> segment_quads(np.array([[[0.0, 0.0], [2.0, 0.0]]]), 0.5)[0].tolist()
-    [[0.0, -0.5], [2.0, -0.5], [2.0, 0.5], [0.0, 0.5]]
-    """
-    start, end = segments[:, 0], segments[:, 1]
-    along = end - start
-    length = np.maximum(np.hypot(along[:, 0], along[:, 1]), 1e-300)
-    normal = np.stack([-along[:, 1], along[:, 0]], axis=1) * (half_width / length)[:, None]
-    return np.stack([start - normal, end - normal, end + normal, start + normal], axis=1)
 
 
 def _box_outline(lx: float, ly: float) -> np.ndarray:

@@ -14,7 +14,7 @@ import yaml
 from helpers import TINY_SCENE, frame_rows, recording_rows, scalar_rows, tiny_scene
 from rerun.chunk import RrdReader
 
-from observers.log_format import CONTACT_DTYPE, cycle_dtype
+from observers.drawing import loop_order_colours, readable_on_dark
 from observers.log_reader import read_run
 from observers.rerun_log import (
     FRAMES_PER_SECOND,
@@ -22,16 +22,7 @@ from observers.rerun_log import (
     STRAIN_TIMELINE,
     RerunLog,
     ViewFrame,
-    contact_segments,
-    contrast_ratio,
-    loop_order_colours,
-    loop_polygons,
-    plane_vertices,
-    readable_on_dark,
-    segment_quads,
-    size_class_colours,
     strain_ticks,
-    triangulate,
 )
 from workflows.build import build_simulation
 from workflows.cli import main
@@ -320,120 +311,6 @@ def test_scalars_every_is_checked():
         RerunLog(every=0.05, scalars_every=0.1)
     with pytest.raises(Exception, match="scalars_every"):
         tiny_scene(observers=[{"type": "rerun", "every": 0.02, "scalars_every": 0.05}])
-
-
-# --- geometry -------------------------------------------------------------------------
-def polygon_area(corners):
-    x, y = corners[..., 0], corners[..., 1]
-    return 0.5 * np.sum(x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y, axis=-1)
-
-
-def triangle_areas(corners, triangles):
-    a, b, c = (corners[np.arange(len(corners))[:, None], triangles[..., t]] for t in range(3))
-    return 0.5 * ((b - a)[..., 0] * (c - a)[..., 1] - (b - a)[..., 1] * (c - a)[..., 0])
-
-
-@pytest.mark.parametrize("order", [3, 4, 6, 8])
-def test_triangulation_covers_star_shaped_polygons(rng, order):
-    # one corner per sector of 2 pi / order: consecutive angles less than pi apart, so the
-    # origin sees every side (star-shaped, simple); random radii make most non-convex
-    angles = (np.arange(order) + rng.uniform(0.1, 0.9, (200, order))) * 2 * np.pi / order
-    radii = rng.uniform(0.2, 1.0, (200, order))
-    corners = np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=2)
-    for polygons in (corners, corners[:, ::-1]):  # either orientation
-        triangles = triangulate(polygons)
-        assert triangles.shape == (200, order - 2, 3)
-        areas = triangle_areas(polygons, triangles)
-        assert (areas > -1e-12).all()  # every triangle counter-clockwise
-        np.testing.assert_allclose(areas.sum(axis=1), np.abs(polygon_area(polygons)), rtol=1e-9)
-
-
-def test_triangulation_of_an_l_shape_and_a_degenerate_polygon():
-    ell = np.array([[[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]], dtype=float)
-    areas = triangle_areas(ell, triangulate(ell))
-    assert (areas > 0).all() and areas.sum() == pytest.approx(3.0)
-    line = np.array([[[0, 0], [1, 0], [2, 0], [3, 0]]], dtype=float)
-    assert triangulate(line).shape == (1, 2, 3)  # terminates, zero area
-
-
-def contacts_of(pairs, separations):
-    rows = np.zeros(len(pairs), dtype=CONTACT_DTYPE)
-    rows["i"], rows["j"] = np.array(pairs).T
-    rows["separation"] = separations
-    return rows
-
-
-def test_contact_across_the_boundary_is_two_halves():
-    box = (10.0, 10.0, 3.0)
-    # 0-1 inside the box; 2-3 across the top: 3's image above is shifted by the offset 3
-    positions = np.array([[5.0, 5.0], [6.5, 5.0], [2.0, 9.5], [8.5, 0.5]])
-    contacts = contacts_of([(0, 1), (2, 3)], [[1.5, 0.0], [-0.5, 1.0]])
-    segments, contact = contact_segments(positions, contacts, box)
-    assert contact.tolist() == [0, 1, 1]
-    np.testing.assert_allclose(segments[0], [[5.0, 5.0], [6.5, 5.0]])
-    np.testing.assert_allclose(segments[1], [[2.0, 9.5], [1.75, 10.0]])
-    np.testing.assert_allclose(segments[2], [[8.5, 0.5], [8.75, 0.0]])
-
-
-def test_loop_polygon_across_the_boundary_is_unwrapped_whole():
-    box = (10.0, 10.0, 0.0)
-    positions = np.array([[9.5, 9.5], [0.5, 9.5], [0.5, 0.5], [9.5, 0.5]])
-    cycles = np.zeros(1, dtype=cycle_dtype(8))
-    cycles["order"], cycles["nodes"] = 4, -1
-    cycles["nodes"][0, :4] = [0, 1, 2, 3]
-    (square,) = loop_polygons(positions, cycles, box)[4]
-    sides = np.diff(np.vstack([square, square[:1]]), axis=0)
-    np.testing.assert_allclose(np.hypot(*sides.T), 1.0)
-    centroid = square.mean(axis=0)
-    assert (0 <= centroid).all() and (centroid < 10).all()
-
-
-def test_colours():
-    colours = loop_order_colours(np.arange(3, 9))
-    assert colours.shape == (6, 4) and colours.dtype == np.uint8
-    assert colours[0, 2] > colours[0, 1] and colours[-1, 0] > 200 and colours[-1, 1] > 200
-    by_size = size_class_colours(np.array([1.0, 1.4, 1.0, 1.4]))
-    assert (by_size[0] == by_size[2]).all() and not (by_size[0] == by_size[1]).all()
-
-
-def test_series_colours_are_readable_on_the_dark_plots():
-    """viridis' dark end is lightened (same hue, towards white) to WCAG's 4.5:1 on the plots."""
-    colours = loop_order_colours(np.arange(3, 9))
-    background = (13, 16, 17)
-    before = contrast_ratio(colours, background)
-    assert before[0] < 2.0  # n_3's dark purple nearly vanishes on the plot background
-    readable = readable_on_dark(colours, background)
-    after = contrast_ratio(readable, background)
-    assert (after >= 4.5).all()
-    for original, lightened, ratio in zip(colours, readable, before, strict=True):
-        if ratio >= 4.5:  # readable colours are left as they are
-            np.testing.assert_array_equal(lightened, original)
-        else:  # a mix with white: the same share of the way to 255 in every channel
-            share = (lightened[:3].astype(float) - original[:3]) / (255.0 - original[:3])
-            np.testing.assert_allclose(share, share[0], atol=0.01)
-    # the WCAG extremes
-    assert contrast_ratio(np.array([[0, 0, 0]]), (255, 255, 255))[0] == pytest.approx(21.0)
-    assert contrast_ratio(np.array([[90, 90, 90]]), (90, 90, 90))[0] == pytest.approx(1.0)
-
-
-def test_plane_vertices_project_onto_box_coordinates(rng):
-    """The loop view's pinhole (focal length 1) maps (x, y, z) to (x/z, y/z) at any depth."""
-    xy = rng.uniform(-5.0, 40.0, (50, 2))
-    for depth in (LOOP_PLANE["polygons"], LOOP_PLANE["network"], 0.3):
-        vertices = plane_vertices(xy, depth).astype(float)
-        np.testing.assert_array_equal(vertices[:, 2], np.float32(depth))
-        np.testing.assert_allclose(vertices[:, :2] / vertices[:, 2:], xy, rtol=1e-6)
-
-
-def test_segment_quads_are_rectangles_of_the_segment(rng):
-    segments = rng.uniform(0.0, 10.0, (40, 2, 2))
-    quads = segment_quads(segments, 0.25)
-    length = np.hypot(*(segments[:, 1] - segments[:, 0]).T)
-    np.testing.assert_allclose(polygon_area(quads), 0.5 * length, rtol=1e-9)  # counter-clockwise
-    centre = quads.mean(axis=1)
-    np.testing.assert_allclose(centre, segments.mean(axis=1), atol=1e-12)
-    widths = np.hypot(*(quads[:, 3] - quads[:, 0]).T)
-    np.testing.assert_allclose(widths, 0.5, rtol=1e-12)
 
 
 def test_the_committed_first_open_screenshot_shows_what_a_user_must_see():

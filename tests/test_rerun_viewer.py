@@ -13,16 +13,9 @@ import numpy as np
 import pytest
 from helpers import tiny_scene
 
+from observers.drawing import FRICTIONAL_COLOUR, PLOT_CONTRAST, contact_segments, loop_order_colours
 from observers.log_reader import read_run
-from observers.rerun_log import (
-    BOX_RADIUS,
-    FRICTIONAL_COLOUR,
-    FRICTIONAL_RADIUS,
-    PLOT_CONTRAST,
-    ViewFrame,
-    contact_segments,
-    loop_order_colours,
-)
+from observers.rerun_log import BOX_RADIUS, FRICTIONAL_RADIUS, ViewFrame
 from workflows.build import build_simulation
 from workflows.screenshot_analysis import (
     Region,

@@ -142,15 +142,14 @@ def test_figures_draw_eta_against_the_largest_cluster_with_the_collapse_measures
 def test_rerun_draws_the_cluster_bonds_coloured_by_cluster(rigid_run, tmp_path):
     from helpers import frame_rows, recording_rows
 
-    from observers.rerun_log import (
-        CLUSTER_RADIUS,
-        LOOP_PLANE,
+    from observers.drawing import (
         cluster_bonds,
         contact_segments,
         plane_vertices,
         rigid_cluster_colours,
         segment_quads,
     )
+    from observers.rerun_log import CLUSTER_RADIUS, LOOP_PLANE
     from workflows.replay import replay
 
     _, _, run = rigid_run

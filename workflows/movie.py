@@ -36,9 +36,7 @@ from typing import Any
 import numpy as np
 
 from analysis.rigidity import contact_network, rigid_clusters
-from observers.log_format import Sample
-from observers.log_reader import RunLog, read_run
-from observers.rerun_log import (
+from observers.drawing import (
     FRICTIONAL_COLOUR,
     contact_segments,
     loop_order_colours,
@@ -46,6 +44,8 @@ from observers.rerun_log import (
     rigid_cluster_colours,
     size_class_colours,
 )
+from observers.log_format import Sample
+from observers.log_reader import RunLog, read_run
 
 __all__ = ["DEFAULT_LAYERS", "LAYERS", "FrameRenderer", "render_movie", "select_samples"]
 

@@ -223,7 +223,7 @@ def tag_contrast(image: np.ndarray, below: Region, height: int) -> tuple[float, 
     text_pixels : int
         Glyph pixels: grey pixels more than 40 levels from the tag colour.
     """
-    from observers.rerun_log import contrast_ratio
+    from observers.drawing import contrast_ratio
 
     half = 2 * below.width
     region = Region(
@@ -310,7 +310,7 @@ def describe(path: str | Path, scale: float = 1.0) -> list[str]:
     scale : float
         Pixels per point of the UI (2 for the viewer's own screenshots).
     """
-    from observers.rerun_log import FRICTIONAL_COLOUR, loop_order_colours
+    from observers.drawing import FRICTIONAL_COLOUR, loop_order_colours
 
     image = read_screenshot(path)
     lines = [f"screenshot {image.shape[1]} x {image.shape[0]} px"]

@@ -3,10 +3,10 @@
 No rerun viewer can run here, so the "screenshot" is drawn with matplotlib from
 the same data and the same geometry as :func:`workflows.replay.replay`: the
 sample read back by :func:`observers.log_reader.read_run`, contacts split at the periodic
-boundary by :func:`~observers.rerun_log.contact_segments`, loop polygons from
-:func:`~observers.rerun_log.loop_polygons`, triangulated by
-:func:`~observers.rerun_log.polygon_mesh`, coloured by
-:func:`~observers.rerun_log.loop_order_colours`.
+boundary by :func:`~observers.drawing.contact_segments`, loop polygons from
+:func:`~observers.drawing.loop_polygons`, triangulated by
+:func:`~observers.drawing.polygon_mesh`, coloured by
+:func:`~observers.drawing.loop_order_colours`.
 
 Run ``python docs/figures/replay_figure.py [RUN.mcap]``. Without a run log it first
 runs the quickstart scene made denser (400 disks at phi = 0.80 under sigma~ = 10,
@@ -26,9 +26,7 @@ from matplotlib.collections import LineCollection, PatchCollection, PolyCollecti
 from matplotlib.patches import Circle, Patch
 
 from framework.config import load_scene
-from observers.log_format import Sample
-from observers.log_reader import read_run
-from observers.rerun_log import (
+from observers.drawing import (
     FRICTIONAL_COLOUR,
     NETWORK_COLOUR,
     OTHER_CONTACT_COLOUR,
@@ -38,6 +36,8 @@ from observers.rerun_log import (
     polygon_mesh,
     size_class_colours,
 )
+from observers.log_format import Sample
+from observers.log_reader import read_run
 from workflows.build import build_simulation
 
 ROOT = Path(__file__).resolve().parents[2]
