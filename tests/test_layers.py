@@ -5,7 +5,9 @@ AST: also imports inside functions and under ``if TYPE_CHECKING``) and checked
 against the layer order: the engine (framework) imports nothing above it, models
 and analysis only the engine, observers the three below them, and the application
 (workflows) anything. Within the packages no two modules import each other, even
-indirectly or at type level.
+indirectly or at type level. And no module is longer than ``MAX_MODULE_LINES``
+(800) lines, numba kernel files (``*_kernels.py``) aside: a module holds one job
+that a newcomer can read whole (issue 28).
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ ALLOWED = {
     "workflows": {"observers", "models", "analysis", "framework"},
 }
 PACKAGES = tuple(ALLOWED)
+#: Longest module allowed [lines], kernel files (``*_kernels.py``) aside.
+MAX_MODULE_LINES = 800
 
 
 def module_name(path: Path) -> str:
@@ -75,6 +79,16 @@ def sources() -> dict[str, str]:
         for package in PACKAGES
         for path in sorted((ROOT / package).rglob("*.py"))
     }
+
+
+def oversized_modules(modules: dict[str, str]) -> list[str]:
+    """The modules over ``MAX_MODULE_LINES`` lines (kernel modules aside), one message each."""
+    return [
+        f"{module}: {len(source.splitlines())} lines (at most {MAX_MODULE_LINES}): split it "
+        "into modules with one job each"
+        for module, source in modules.items()
+        if not module.endswith("_kernels") and len(source.splitlines()) > MAX_MODULE_LINES
+    ]
 
 
 def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -135,6 +149,24 @@ def test_no_two_modules_import_each_other():
     assert not cycles, "import cycles (break them with a Protocol or by moving code):\n" + (
         "\n".join(" <-> ".join(group) for group in cycles)
     )
+
+
+def test_no_module_is_over_the_size_limit():
+    problems = oversized_modules(sources())
+    assert not problems, "modules too long:\n" + "\n".join(problems)
+
+
+def test_the_size_check_counts_lines_and_spares_kernels():
+    long_source = "x = 1\n" * (MAX_MODULE_LINES + 1)
+    modules = {
+        "framework.long": long_source,
+        "models.long_kernels": long_source,
+        "analysis.at_limit": "x = 1\n" * MAX_MODULE_LINES,
+    }
+    assert oversized_modules(modules) == [
+        f"framework.long: {MAX_MODULE_LINES + 1} lines (at most {MAX_MODULE_LINES}): split it "
+        "into modules with one job each"
+    ]
 
 
 def test_every_package_is_checked():
