@@ -8,6 +8,13 @@ packing build of 10^6 particles ignored Ctrl-C for minutes). Inside
 :func:`check_interrupt` between their numba calls, which raises the
 ``KeyboardInterrupt`` there, and the context raises it on exit if nobody did.
 A second Ctrl-C raises at once.
+
+An ignored SIGINT is respected, here and in the run loop
+(:meth:`framework.simulation.Simulation.run` with ``handle_signals``): a process
+that inherits SIG_IGN for SIGINT -- a job a non-interactive shell starts with
+``&``, or under ``nohup`` -- is not stopped by the terminal's Ctrl-C, which is not
+meant for it. SIGTERM is always handled by the run loop (it finishes the step,
+checkpoints and closes the logs), so ``kill PID`` stops any run cleanly.
 """
 
 from __future__ import annotations
@@ -25,9 +32,9 @@ _pending: list[list[bool]] = []
 def deferred_interrupt() -> Iterator[None]:
     """In the block SIGINT sets a flag; :func:`check_interrupt` raises it as KeyboardInterrupt.
 
-    Only in the main thread and only over Python's default handler (a caller's
-    own handler, e.g. the run loop's, is left alone); nested blocks share the
-    outer flag.
+    Only in the main thread and only over Python's default handler: a caller's
+    own handler (e.g. the run loop's) and an ignored SIGINT (:func:`sigint_ignored`)
+    are left alone; nested blocks share the outer flag.
 
     Examples
     --------
@@ -56,6 +63,20 @@ def deferred_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
     if flag[0]:
         raise KeyboardInterrupt
+
+
+def sigint_ignored() -> bool:
+    """True if SIGINT is ignored (SIG_IGN, e.g. inherited by a background job): leave it so.
+
+    Examples
+    --------
+    >>> import signal
+    >>> previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    >>> sigint_ignored()
+    True
+    >>> _ = signal.signal(signal.SIGINT, previous)
+    """
+    return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def check_interrupt() -> None:

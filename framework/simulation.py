@@ -35,6 +35,7 @@ from framework.dynamics import EinsteinConvention, einstein_viscosity, solve_mot
 from framework.errors import InstabilityError, LoopdemError, ObserverError, RunInterrupted
 from framework.forces import ContactModel, Evaluation, ForceModel, Motion
 from framework.integrators import Euler, Integrator, StepRule
+from framework.interrupts import sigint_ignored
 from framework.jamming import JamCriterion, JamDetector
 from framework.neighbours import NeighbourList, Pairs
 from framework.observables import build_snapshot, relative_viscosity
@@ -408,7 +409,9 @@ class Simulation:
         handle_signals : bool
             Catch SIGINT and SIGTERM: finish the current step, call every
             observer's ``on_end`` (logs closed, a CheckpointWriter writes the
-            state) and raise :class:`~framework.errors.RunInterrupted`.
+            state) and raise :class:`~framework.errors.RunInterrupted`. An
+            ignored SIGINT (inherited SIG_IGN: a background job) stays ignored;
+            SIGTERM is always caught (:mod:`framework.interrupts`).
 
         Returns
         -------
@@ -672,7 +675,10 @@ class _WallClockCalls:
 
 
 class _StopRequest:
-    """Turn SIGINT / SIGTERM into a stop request checked between steps."""
+    """Turn SIGINT / SIGTERM into a stop request checked between steps.
+
+    An ignored SIGINT is left ignored (:func:`framework.interrupts.sigint_ignored`).
+    """
 
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled
@@ -686,7 +692,8 @@ class _StopRequest:
 
     def __enter__(self) -> _StopRequest:
         if self.enabled and threading.current_thread() is threading.main_thread():
-            for number in (signal.SIGINT, signal.SIGTERM):
+            numbers = (signal.SIGTERM,) if sigint_ignored() else (signal.SIGINT, signal.SIGTERM)
+            for number in numbers:
                 self._previous[number] = signal.signal(number, self._handler)
         return self
 

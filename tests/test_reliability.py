@@ -272,12 +272,23 @@ def test_the_quickstart_killed_at_any_moment_finishes_with_resume(
     np.testing.assert_array_equal(joined.rheology["strain"], read_run(whole).rheology["strain"])
 
 
+def default_sigint() -> None:
+    """A child's SIGINT back to the default before its exec, as at a terminal.
+
+    A shell ignores SIGINT for a job it starts with ``&``, the child inherits that, and
+    loopdem then leaves Ctrl-C ignored (framework.interrupts); the Ctrl-C test needs a
+    child that takes it whatever the disposition pytest inherited.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_the_packing_build(tmp_path):
     # 16000 disks at phi = 0.84 take tens of seconds to pack; Ctrl-C one second into the
     # build ends the command with exit code 130, long before the build would have ended
     scene = write_scene(tmp_path, particles={"n": 16000, "area_fraction": 0.84})
     process = subprocess.Popen(loopdem("validate", str(scene)), stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True)  # fmt: skip
+                               stderr=subprocess.PIPE, text=True,
+                               preexec_fn=default_sigint)  # fmt: skip
     try:
         assert "building 16000 particles" in process.stderr.readline()
         time.sleep(1.0)
