@@ -82,7 +82,10 @@ def wait_for(path, timeout):
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("delay", [0.0, 0.4, 1.0])
+@pytest.mark.parametrize(
+    "delay",
+    [0.0, pytest.param(0.4, marks=pytest.mark.slow), pytest.param(1.0, marks=pytest.mark.slow)],
+)
 def test_sigkill_then_resume_finishes_the_run(tmp_path, delay):
     # kill the writer at a random-ish moment after its first checkpoint; the log up to the
     # last flush is intact, the resume finishes the run, and the joined log has no

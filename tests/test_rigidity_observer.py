@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -132,11 +131,8 @@ def test_figures_draw_eta_against_the_largest_cluster_with_the_collapse_measures
     assert entry["x_j"] == pytest.approx(x_j, abs=1e-3)
     assert entry["alpha"] == pytest.approx(alpha, rel=1e-2)
     assert entry["rms_dex"] < 1e-3
-    # without the columns the figure is not drawn
-    plain = tmp_path / "plain"
-    plain.mkdir()
-    shutil.copy(DATA / "sweep_results_small.csv", plain / "results.csv")
-    assert "fig_rigidity_collapse.png" not in {p.name for p in draw_figures(plain)}
+    # without the columns the figure is not drawn: test_sweep's
+    # test_figures_from_a_stored_table draws the same table without them
 
 
 def test_rerun_draws_the_cluster_bonds_coloured_by_cluster(rigid_run, tmp_path):

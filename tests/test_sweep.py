@@ -514,6 +514,7 @@ def test_figures_from_a_stored_table(tmp_path, capsys):
     }
     assert expected <= names
     assert "fig4_snapshots.png" not in names
+    assert "fig_rigidity_collapse.png" not in names  # the table has no rigidity columns
 
     def strict(constant):
         raise AssertionError(f"fits.json holds {constant}, which is not JSON")
