@@ -22,8 +22,8 @@ from helpers import clm_models, make_state
 from framework.config import parse_scene
 from framework.control import RateControl, StressControl
 from framework.forces import Motion
-from framework.initial import random_packing
 from framework.integrators import Euler, StepRule, _sticking, _wanted_step
+from framework.packing import random_packing
 from framework.simulation import Simulation
 from framework.state import SLIDING, STATIC, ContactStore, State
 from framework.step_bounds import (
