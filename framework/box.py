@@ -128,6 +128,46 @@ class LeesEdwardsBox:
         positions[positions[:, 1] >= self.ly, 1] = 0.0
         return crossed
 
+    @property
+    def tilt(self) -> float:
+        """Tilt factor ``xy`` of this lattice as a triclinic box (HOOMD's, dimensionless).
+
+        The lattice of images is spanned by ``(lx, 0)`` and ``(offset, ly)``, or
+        equally by ``(lx, 0)`` and ``(xy ly, ly)`` with the offset reduced to
+        ``[-lx/2, lx/2)``: ``xy = reduced offset / ly``.
+
+        Examples
+        --------
+        >>> LeesEdwardsBox(10.0, 5.0, offset=7.5).tilt  # offset 7.5 = -2.5 + lx
+        -0.5
+        """
+        return ((self.offset + 0.5 * self.lx) % self.lx - 0.5 * self.lx) / self.ly
+
+    def centred_in_tilted_cell(self, positions: np.ndarray) -> np.ndarray:
+        """Positions in the origin-centred tilted cell of HOOMD's box convention.
+
+        Each centre is shifted by ``-(lx/2, ly/2)`` and then by a box period
+        ``(lx, 0)`` into the cell ``-lx/2 <= x - xy y < lx/2``, ``-ly/2 <= y < ly/2``
+        (``xy``: :attr:`tilt`). A uniform shift and whole periods change no pair's
+        minimal image, so the contacts are those of the box.
+
+        Parameters
+        ----------
+        positions : (N, 2) float array
+            Centres wrapped into ``[0, lx) x [0, ly)`` [length].
+
+        Returns
+        -------
+        (N, 2) float array
+            The centres in the tilted cell [length] (a new array).
+        """
+        centred = np.array(positions, dtype=np.float64, copy=True)
+        centred[:, 0] -= 0.5 * self.lx
+        centred[:, 1] -= 0.5 * self.ly
+        sheared_x = centred[:, 0] - self.tilt * centred[:, 1]
+        centred[:, 0] -= self.lx * np.floor(sheared_x / self.lx + 0.5)
+        return centred
+
     def minimal_image(self, separation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Minimal Lees–Edwards image of separations ``r = x_j - x_i`` (vectorised).
 

@@ -17,6 +17,7 @@ Contents
   :func:`plane_vertices` — filled polygons and thick lines as triangle meshes (rerun
   has no 2D mesh: the loop view draws ``Mesh3D`` through a pinhole).
 - :func:`cluster_bonds` — the contacts inside rigid clusters.
+- :func:`size_classes` — the size class of each particle (also the exported type).
 - Colours: size classes, loop orders (viridis), rigid clusters (tab20), the contact
   colours, and WCAG contrast (:func:`contrast_ratio`, :func:`readable_on_dark`).
 """
@@ -49,6 +50,7 @@ __all__ = [
     "rigid_cluster_colours",
     "segment_quads",
     "size_class_colours",
+    "size_classes",
     "triangulate",
 ]
 
@@ -68,8 +70,32 @@ PLOT_BACKGROUND = (13, 16, 17)
 PLOT_CONTRAST = 4.5
 
 
+def size_classes(radii: np.ndarray) -> np.ndarray:
+    """Size class of each particle: the rank of its radius among the distinct radii.
+
+    Radii equal to 9 decimals are one class.
+
+    Parameters
+    ----------
+    radii : (N,) float
+        Radii [a].
+
+    Returns
+    -------
+    (N,) int64
+        0 for the smallest radius, 1 for the next, ...
+
+    Examples
+    --------
+    >>> size_classes(np.array([1.4, 1.0, 1.4])).tolist()
+    [1, 0, 1]
+    """
+    _, size_class = np.unique(np.round(radii, 9), return_inverse=True)
+    return size_class.astype(np.int64)
+
+
 def size_class_colours(radii: np.ndarray) -> np.ndarray:
-    """Colour of each particle by size class (distinct radii, smallest first).
+    """Colour of each particle by size class (:func:`size_classes`, smallest first).
 
     Parameters
     ----------
@@ -81,8 +107,7 @@ def size_class_colours(radii: np.ndarray) -> np.ndarray:
     (N, 4) uint8
         RGBA colours from :data:`SIZE_CLASS_PALETTE` (cycled beyond four classes).
     """
-    _, size_class = np.unique(np.round(radii, 9), return_inverse=True)
-    return SIZE_CLASS_PALETTE[size_class % len(SIZE_CLASS_PALETTE)]
+    return SIZE_CLASS_PALETTE[size_classes(radii) % len(SIZE_CLASS_PALETTE)]
 
 
 def loop_order_colours(orders: np.ndarray) -> np.ndarray:

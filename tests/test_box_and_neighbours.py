@@ -75,6 +75,33 @@ def all_pairs(state, max_reduced_gap):
     return i[keep], j[keep], r[keep], image[keep]
 
 
+def test_tilted_cell_is_the_same_lattice_centred_at_the_origin(rng):
+    # PHYSICS.md §7: the image above is shifted by the offset; HOOMD's tilted box shifts it
+    # by xy ly, so xy ly must equal the offset modulo lx, reduced to [-lx/2, lx/2)
+    lx, ly = 12.0, 9.0
+    for offset in (0.0, 3.0, 6.0, 8.5, 11.9):
+        box = LeesEdwardsBox(lx, ly, offset)
+        shear = box.tilt * ly
+        assert -lx / 2 <= shear < lx / 2
+        assert (shear - offset) / lx == pytest.approx(round((shear - offset) / lx), abs=1e-12)
+        positions = rng.uniform(0.0, 1.0, (500, 2)) * [lx, ly]
+        centred = box.centred_in_tilted_cell(positions)
+        shift = centred - (positions - [lx / 2, ly / 2])
+        m = shift[:, 1] / ly  # shift = m (xy ly, ly) + n (lx, 0), m and n integers
+        n = (shift[:, 0] - m * shear) / lx
+        np.testing.assert_allclose(m, 0.0, atol=1e-12)  # y needs no period
+        np.testing.assert_allclose(n, np.round(n), atol=1e-12)
+        sheared_x = (centred[:, 0] - box.tilt * centred[:, 1]) / lx
+        assert np.all((sheared_x >= -0.5) & (sheared_x < 0.5))
+        assert np.all((centred[:, 1] >= -ly / 2) & (centred[:, 1] < ly / 2))
+        assert np.any(n != 0) == (offset != 0)  # a tilted cell needs the wrap
+        # pair vectors keep their minimal images
+        i, j = rng.integers(0, 500, (2, 200))
+        before, _ = box.minimal_image(positions[j] - positions[i])
+        after, _ = box.minimal_image(centred[j] - centred[i])
+        np.testing.assert_allclose(after, before, atol=1e-12)
+
+
 @pytest.mark.parametrize("max_reduced_gap", [0.0, 0.5])
 def test_cell_list_equals_all_pairs_at_many_offsets(rng, max_reduced_gap):
     # the 4-cell scan across the sheared boundary must find exactly the O(N^2) pairs

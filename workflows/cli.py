@@ -4,8 +4,9 @@
 runs a scene; ``loopdem validate SCENE.yaml`` checks it; ``loopdem schema``
 prints the JSON schema of scene files; ``loopdem info RUN`` summarises a run log
 (``RUN.mcap`` or the run folder); ``loopdem replay RUN [-o RUN.rrd]`` rebuilds a
-rerun recording from it; ``loopdem plot RUN`` draws its time series; ``loopdem movie
-RUN --out movie.mp4`` renders its samples into a movie (or .gif).
+rerun recording from it; ``loopdem export RUN --format gsd|extxyz [--out FILE]`` writes it
+as a trajectory for OVITO, freud, ASE and HOOMD; ``loopdem plot RUN`` draws its time
+series; ``loopdem movie RUN --out movie.mp4`` renders its samples into a movie (or .gif).
 ``loopdem sweep SWEEP.yaml --out DIR`` runs a parameter sweep on Dask;
 ``loopdem figures DIR`` draws the seed's figures from its results table;
 ``loopdem plot RUN`` draws a run's time series (a sweep's flow curve) as a PNG.
@@ -156,6 +157,22 @@ def command_replay(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise ConfigError(str(error)) from None
     print(f"loopdem: wrote {written} (open it with: rerun {written})")
+    return 0
+
+
+def command_export(args: argparse.Namespace) -> int:
+    """Export a run log as a GSD or extended-XYZ trajectory (workflows.export)."""
+    from workflows.export import default_destination, export_run
+
+    path = _run_log(args.run)
+    target = Path(args.out) if args.out else default_destination(path, args.format)
+    if target.exists() and not args.overwrite:
+        raise ConfigError(f"{str(target)!r} exists; choose another --out or pass --overwrite")
+    try:
+        written = export_run(path, target, args.format)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+    print(f"loopdem: wrote {written}")
     return 0
 
 
@@ -330,6 +347,18 @@ def make_parser() -> argparse.ArgumentParser:
     )
     replay.add_argument("--overwrite", action="store_true", help="replace an existing RUN.rrd")
     replay.set_defaults(func=command_replay)
+    export = sub.add_parser(
+        "export",
+        help="write a run log as a GSD or extended-XYZ trajectory (OVITO, freud, ASE, HOOMD)",
+        parents=[common],
+    )
+    export.add_argument("run", help="RUN.mcap, or the run folder (its segments are joined)")
+    export.add_argument(
+        "--format", choices=("gsd", "extxyz"), default="gsd", help="trajectory format (default gsd)"
+    )
+    export.add_argument("--out", help="file to write (default: RUN.gsd / RUN.xyz next to the log)")
+    export.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    export.set_defaults(func=command_export)
     movie = sub.add_parser(
         "movie", help="render a run log into a movie (.mp4 or .gif)", parents=[common]
     )
