@@ -55,7 +55,6 @@ def _curves(
     err: np.ndarray,
     x: np.ndarray | None = None,
     legend: bool = True,
-    legend_at: str = "best",
 ) -> None:
     family = data.family(kind)
     x = data.column("sigma") if x is None else x
@@ -82,23 +81,69 @@ def _curves(
             )  # fmt: skip
             marked = True
     if legend and family:
-        ax.legend(fontsize=7, frameon=False, loc=legend_at)
+        _legend(ax, fontsize=7)
 
 
-def _plain_log_ticks(ax: Any) -> None:
-    """No labels on the minor ticks of log axes (they crowd narrow ranges)."""
-    from matplotlib.ticker import NullFormatter
+def _legend(ax: Any, fontsize: float) -> None:
+    """The axes' legend outside its data: to the right of the axes, top-aligned."""
+    ax.legend(
+        fontsize=fontsize, frameon=False, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+        borderaxespad=0.0,
+    )  # fmt: skip
+
+
+def _log_ticks(ax: Any) -> None:
+    """At least two labelled ticks on each log axis of ``ax``, none crowding.
+
+    An axis that holds two powers of ten labels only them; a narrower one also
+    labels the ticks at 2 and 5 times a power of ten, or, narrower still, about
+    three evenly spaced values (``0.8``, ``1``, ``1.2``).
+    """
+    from matplotlib.ticker import (
+        LogFormatterSciNotation,
+        LogLocator,
+        MaxNLocator,
+        NullFormatter,
+        StrMethodFormatter,
+    )
 
     for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
-        if scale == "log":
+        if scale != "log":
+            continue
+        low, high = sorted(axis.get_view_interval())
+        if not (0 < low < high < math.inf):
+            continue
+        powers = math.floor(math.log10(high)) - math.ceil(math.log10(low)) + 1
+        if powers >= 2:
             axis.set_minor_formatter(NullFormatter())
+            continue
+        two_five = LogLocator(subs=(2.0, 5.0))
+        ticks = two_five.tick_values(low, high)
+        ticks = ticks[(ticks >= low) & (ticks <= high)]
+        mantissa = ticks / 10.0 ** np.floor(np.log10(ticks))
+        # (LogLocator falls back to linear ticks on a narrow range: count 2 and 5 only)
+        at_two_five = np.isclose(mantissa, 2.0) | np.isclose(mantissa, 5.0)
+        if powers + np.count_nonzero(at_two_five) >= 2 and at_two_five.all():
+            axis.set_minor_locator(two_five)
+            axis.set_minor_formatter(
+                LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(math.inf, math.inf))
+            )
+        else:
+            axis.set_minor_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
+            axis.set_minor_formatter(StrMethodFormatter("{x:.3g}"))
+
+
+def _fit_number(value: float | None, digits: int = 3) -> str:
+    """A fit measure for a title, or "too few points" when the fit could not be made."""
+    if value is None or not math.isfinite(value):
+        return "too few points"
+    return f"{value:.{digits}f}"
 
 
 def _stress_axis(ax: Any, ylabel: str, log_y: bool = False) -> None:
     ax.set_xscale("log")
     if log_y:
         ax.set_yscale("log")
-    _plain_log_ticks(ax)
     ax.set_xlabel(r"$\tilde\sigma$")
     ax.set_ylabel(ylabel)
 
@@ -114,8 +159,15 @@ def _sizes(data: SweepData) -> str:
     return "N = " + ", ".join(str(s) for s in sizes)
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _lay_out(fig: Any) -> None:
+    """Log ticks by the final limits (:func:`_log_ticks`), then the tight layout."""
+    for ax in fig.axes:
+        _log_ticks(ax)
     fig.tight_layout()
+
+
+def _save(fig: Any, path: Path) -> Path:
+    _lay_out(fig)
     fig.savefig(path, dpi=130)
     import matplotlib.pyplot as plt
 
@@ -131,7 +183,7 @@ def figure_flow_curves(data: SweepData, kind: str, path: Path) -> Path | None:
         return None
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2))
     eta, eta_err = data.column("eta_steady_mean"), data.column("eta_steady_err")
-    _curves(left, data, kind, eta, eta_err, legend_at="lower right")
+    _curves(left, data, kind, eta, eta_err)
     _stress_axis(left, r"$\eta_r = \tilde\sigma / \langle\dot{\tilde\gamma}\rangle$", log_y=True)
     left.set_title(f"(a) {_title(data, kind)}, {_sizes(data)}", fontsize=9)
     inset = left.inset_axes((0.1, 0.58, 0.36, 0.36))  # upper left: low stress, high eta
@@ -142,7 +194,6 @@ def figure_flow_curves(data: SweepData, kind: str, path: Path) -> Path | None:
     inset.set_xlabel(r"$\dot{\tilde\gamma}$", fontsize=7, labelpad=0)
     inset.set_ylabel(r"$\eta_r$", fontsize=7, labelpad=0)
     inset.tick_params(labelsize=6)
-    _plain_log_ticks(inset)
     _curves(right, data, kind, data.column("Z_mu_mean"), data.column("Z_mu_err"))
     _stress_axis(right, r"$Z_\mu$")
     right.set_title(f"(b) {_title(data, kind)}", fontsize=9)
@@ -205,7 +256,6 @@ def figure_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Pa
         inset.plot(grid, 10 ** entry["log10_a"] * grid ** (-entry["alpha"]), "k-", lw=1)
         inset.set_xscale("log")
         inset.set_yscale("log")
-        _plain_log_ticks(inset)
         inset.set_xlabel(r"$n_3^J - n_3$", fontsize=7, labelpad=0)
         inset.tick_params(labelsize=6)
     else:
@@ -214,12 +264,11 @@ def figure_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Pa
     right.set_xlabel(f"$n_3$ ({unit})")
     for ax, tag, name in ((left, "a", "Z_mu"), (right, "b", "n_3")):
         ax.set_ylabel(r"$\eta_r$")
-        rms = measures.get(name, {}).get("rms_dex", float("nan"))
+        rms = _fit_number(measures.get(name, {}).get("rms_dex"))
         fitted = measures.get("points_fitted", 0)
-        ax.set_title(
-            f"({tag}) fit to the {fitted} points with loops: rms {rms:.3f} decades", fontsize=9
-        )
-        ax.legend(fontsize=6, frameon=False, loc="lower right")
+        rms_text = rms if rms == "too few points" else f"rms {rms} decades"
+        ax.set_title(f"({tag}) fit to the {fitted} points with loops: {rms_text}", fontsize=9)
+        _legend(ax, fontsize=6)
     return _save(fig, path)
 
 
@@ -257,7 +306,6 @@ def _draw_fits(ax: Any, entry: dict[str, Any], x: np.ndarray, eta: np.ndarray) -
     finite = eta[np.isfinite(eta) & (eta > 0)]
     if finite.size:
         ax.set_ylim(finite.min() / 1.5, finite.max() * 1.5)
-    _plain_log_ticks(ax)
 
 
 def figure_rigidity_collapse(data: SweepData, measures: dict[str, Any], path: Path) -> Path | None:
@@ -294,11 +342,11 @@ def figure_rigidity_collapse(data: SweepData, measures: dict[str, Any], path: Pa
         ax.set_xlabel(label)
         ax.set_ylabel(r"$\eta_r$")
         ax.set_title(
-            f"({tag}) rms {entry.get('rms_dex', float('nan')):.3f} dex about the fit, "
-            f"neighbour scatter {entry.get('neighbour_scatter_fitted_dex', float('nan')):.3f}",
+            f"({tag}) rms about the fit: {_fit_number(entry.get('rms_dex'))} dex, "
+            f"neighbour scatter {_fit_number(entry.get('neighbour_scatter_fitted_dex'))}",
             fontsize=8,
         )
-        ax.legend(fontsize=6, frameon=False, loc="lower right")
+        _legend(ax, fontsize=6)
     return _save(fig, path)
 
 
@@ -338,10 +386,9 @@ def figure_eta_vs_n4(data: SweepData, path: Path) -> Path:
             label=label,
         )
     ax.set_yscale("log")
-    _plain_log_ticks(ax)
     ax.set_xlabel(f"$n_4$ ({unit})")
     ax.set_ylabel(r"$\eta_r$")
-    ax.legend(fontsize=6, frameon=False)
+    _legend(ax, fontsize=6)
     return _save(fig, path)
 
 
@@ -377,12 +424,11 @@ def figure_loops_vs_order(data: SweepData, path: Path) -> Path | None:
             drawn = True
         if ax.has_data() and any(np.nanmax(line.get_ydata(), initial=0) > 0 for line in ax.lines):
             ax.set_yscale("log")
-            _plain_log_ticks(ax)
         ax.set_xlabel("loop order $l$")
         ax.set_ylabel(f"$n_l$ ({data.count('n_3')[2]})")
         ax.set_title(rf"({tag}) $\tilde\sigma$ = {top:g}, {_title(data, kind)}", fontsize=9)
         if chosen:
-            ax.legend(fontsize=7, frameon=False)
+            _legend(ax, fontsize=7)
     if not drawn:
         import matplotlib.pyplot as plt
 
@@ -404,7 +450,7 @@ def figure_stress_per_order(data: SweepData, path: Path) -> Path | None:
     if not chosen:
         return None
     orders = [order for order in range(3, 17) if f"stress_{order}_mean" in data.columns]
-    classes = ["isolated", "connected"] + [str(o) for o in orders]
+    classes = ["I", "C"] + [str(o) for o in orders]  # short: the names crowd a narrow axis
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     positions = np.arange(len(classes))
     for (label, row), colour in zip(chosen, _colours(len(chosen)), strict=True):
@@ -421,10 +467,10 @@ def figure_stress_per_order(data: SweepData, path: Path) -> Path | None:
         (right, r"stress per structure [$\sigma_0$]", "b"),
     ):
         ax.set_xticks(positions, classes)
-        ax.set_xlabel("structure (loop order)")
+        ax.set_xlabel("structure: I isolated, C connected edges, or loop order")
         ax.set_ylabel(ylabel)
         ax.set_title(rf"({tag}) $\tilde\sigma$ = {top:g}, {_title(data, 'phi')}", fontsize=9)
-        ax.legend(fontsize=7, frameon=False)
+        _legend(ax, fontsize=7)
     return _save(fig, path)
 
 
