@@ -61,11 +61,17 @@ SECTIONS = (
 )  # fmt: skip
 
 
-def thickened_scene(n: int, mu: float, changes: dict, observers: list | None = None):
-    """The seed scene at phi 0.78, sigma~ 30 (kn 3000, kt 1500), implicit springs."""
+def thickened_scene(
+    n: int, mu: float, changes: dict, observers: list | None = None, stress: float = 30.0
+):
+    """The seed scene at phi 0.78 under ``stress``, implicit springs.
+
+    kn = max(1e3, 100 sigma~), kt = kn / 2 (kn 3000 at sigma~ 30).
+    """
+    kn = max(1e3, 100.0 * stress)
     overrides = {
-        "particles.n": n, "control.stress": 30.0,
-        "models.linear_spring_contact.kn": 3000.0, "models.linear_spring_contact.kt": 1500.0,
+        "particles.n": n, "control.stress": stress,
+        "models.linear_spring_contact.kn": kn, "models.linear_spring_contact.kt": kn / 2,
         "models.linear_spring_contact.friction.mu": mu, "integrator.springs": "implicit",
         "observers": observers or [], "run.jam_viscosity": None, "run.checkpoints": False,
         **changes,
@@ -73,19 +79,64 @@ def thickened_scene(n: int, mu: float, changes: dict, observers: list | None = N
     return load_scene(SEED_SCENE, overrides)
 
 
-def fixed_start(n: int, mu: float, strain: float, folder: Path) -> dict[str, np.ndarray]:
+def fixed_start(
+    n: int, mu: float, strain: float, folder: Path, stress: float = 30.0
+) -> dict[str, np.ndarray]:
     """The state after ``strain`` from the packing (relative rule 0.2), cached in ``folder``."""
-    path = folder / f"start_n{n}_mu{mu:g}_strain{strain:g}.npz"
+    path = folder / f"start_n{n}_mu{mu:g}_stress{stress:g}_strain{strain:g}.npz"
     if not path.exists():
-        sim = build_simulation(thickened_scene(n, mu, N2000_SETTINGS["relative 0.2"]))
+        scene = thickened_scene(n, mu, N2000_SETTINGS["relative 0.2"], stress=stress)
+        sim = build_simulation(scene)
         started = time.process_time()
         sim.run(until_strain=strain)
-        print(f"start, mu {mu:g}: {sim.state.step} steps to strain {strain:g}, "
-              f"{time.process_time() - started:.0f} CPU s", flush=True)  # fmt: skip
+        print(f"start, mu {mu:g}, sigma~ {stress:g}: {sim.state.step} steps to strain "
+              f"{strain:g}, {time.process_time() - started:.0f} CPU s", flush=True)  # fmt: skip
         folder.mkdir(parents=True, exist_ok=True)
         np.savez(path, **sim.state_dict())
     with np.load(path) as saved:
         return {k: saved[k] for k in saved.files}
+
+
+#: the settings of the paired-trajectory comparison (implicit springs), the first the
+#: reference: ten times finer than today's disp_max
+TRAJECTORY_SETTINGS = {
+    "disp 1e-4 (reference)": {"integrator.disp_max": 1e-4},
+    "disp 1e-3": {},
+    "disp 3e-3": {"integrator.disp_max": 3e-3},
+    "error 1e-4": {"integrator.error_tolerance": 1e-4},
+    "error 3e-4": {"integrator.error_tolerance": 3e-4},
+    **{name: N2000_SETTINGS[name] for name in ("relative 0.1", "relative 0.2", "relative 0.4")},
+}
+
+
+def trajectories(n: int, window: float, out: Path) -> None:
+    """Paired trajectory errors from one start over ``window`` (the method of section 1)."""
+    from benchmarks.common import rms_difference
+
+    records = []
+    for mu, stress in ((1.0, 30.0), (10.0, 10.0)):
+        start = fixed_start(n, mu, 1.0, out, stress)
+        finals = {}
+        for setting, changes in TRAJECTORY_SETTINGS.items():
+            sim = build_simulation(thickened_scene(n, mu, changes, stress=stress))
+            sim.load_state_dict(start)
+            strain0, step0, started = sim.state.strain, sim.state.step, time.process_time()
+            sim.run(until_strain=strain0 + window)
+            finals[setting] = sim.state.positions.copy()
+            reference = finals[next(iter(TRAJECTORY_SETTINGS))]
+            records.append({
+                "mu": mu, "sigma": stress, "setting": setting,
+                "steps_per_strain": (sim.state.step - step0) / window,
+                "cpu_per_strain_s": (time.process_time() - started) / window,
+                "rms_error": rms_difference(sim.state.positions, reference, sim.state.box),
+            })  # fmt: skip
+            print(records[-1], flush=True)
+    headers = list(records[0])
+    print(machine_note())
+    print_table(headers, [[r[h] for h in headers] for r in records])
+    write_csv(
+        FIGURES / "step_rules_trajectories.csv", headers, [[r[h] for h in headers] for r in records]
+    )
 
 
 def window_run(n: int, mu: float, setting: str, start: dict, window: float, out: Path) -> dict:
@@ -323,11 +374,17 @@ def main() -> None:
     large.add_argument("--window", type=float, default=0.1, help="strain window")
     large.add_argument("--settings", nargs="+", default=list(N2000_SETTINGS))
     large.add_argument("--out", type=Path, default=Path("runs/step_rules_n2000"))
+    paired = parts.add_parser("trajectories", help="paired trajectory errors from one start")
+    paired.add_argument("--n", type=int, default=500)
+    paired.add_argument("--window", type=float, default=0.05, help="strain window")
+    paired.add_argument("--out", type=Path, default=Path("runs/step_rules_trajectories"))
     study_parser = parts.add_parser("study", help="the N = 500 study's table and chart")
     study_parser.add_argument("folder", type=Path)
     args = parser.parse_args()
     if args.part == "n2000":
         n2000(args.n, args.start, args.window, args.settings, args.out)
+    elif args.part == "trajectories":
+        trajectories(args.n, args.window, args.out)
     else:
         study(args.folder)
 
