@@ -16,7 +16,7 @@ The files a packing is saved to and read from (loopdem's ``.npz``, LF_DEM's ``.d
 are :mod:`framework.configuration_files`.
 
 Relaxation (how :func:`random_packing` removes overlaps)
--------------------------------------------------------
+--------------------------------------------------------
 Uniform random centres are relaxed by FIRE (Bitzek et al., PRL 2006, with the
 semi-implicit Euler step and the half-step back-off of Guénolé et al., Comput. Mater.
 Sci. 2020) on the harmonic overlap energy

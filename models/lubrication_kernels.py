@@ -1031,7 +1031,7 @@ def velocity_stresslets(
     rotation_stresslet: int,
     out: np.ndarray,
 ) -> np.ndarray:
-    """Stresslets from the non-affine motion, ``S^GU = -R_SU . (v, w)``.
+    """Stresslets from the non-affine motion, ``S^GU = -R_SU @ (v, w)``.
 
     PHYSICS.md §4.4 with ``Y(v) = n v + v n - 2 (n.v) n n`` and
     ``N(w) = w_z (n t + t n)``::

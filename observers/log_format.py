@@ -2,29 +2,29 @@
 
 A run log is one MCAP file (profile ``x-dense-suspension``) with these channels:
 
-==================  =============  =====================================================
-topic               encoding       content
-==================  =============  =====================================================
-``/run``            json           once, at the start: the resolved scene, versions,
-                                   units and conventions (:class:`RunHeader`)
-``/rheology``       json           per sample: every key of
-                                   :attr:`~framework.snapshot.Snapshot.scalars`, the
-                                   sample index, the box and the stress by part
-                                   (:func:`rheology_record`)
-``/rheology/fine``  json           the same record at a finer strain interval (optional)
-``/loops``          json           per sample with loops: ``n_3 .. n_L``, loop counts,
-                                   isolated, connected, ``z_mu``, cycle rank and the
-                                   stress per loop order (:func:`loop_record`)
-``/particles``      x-raw-ndarray  per sample: one :data:`PARTICLE_DTYPE` row per particle
-``/contacts``       x-raw-ndarray  per sample: one :data:`CONTACT_DTYPE` row per contact
-``/loops/cycles``   x-raw-ndarray  per sample with loops: one :func:`cycle_dtype` row per
-                                   loop (its order and its node cycle, padded with -1)
-``/rigidity``       json           per sample with rigid clusters: their number, the
-                                   largest-cluster fraction, the fraction of particles
-                                   in clusters, floppy modes (:func:`rigidity_record`)
-``/rigidity/        x-raw-ndarray  per sample with rigid clusters: one
-labels``                           :data:`RIGIDITY_LABEL_DTYPE` row per particle
-==================  =============  =====================================================
+====================  =============  =====================================================
+topic                 encoding       content
+====================  =============  =====================================================
+``/run``              json           once, at the start: the resolved scene, versions,
+                                     units and conventions (:class:`RunHeader`)
+``/rheology``         json           per sample: every key of
+                                     :attr:`~framework.snapshot.Snapshot.scalars`, the
+                                     sample index, the box and the stress by part
+                                     (:func:`rheology_record`)
+``/rheology/fine``    json           the same record at a finer strain interval (optional)
+``/loops``            json           per sample with loops: ``n_3 .. n_L``, loop counts,
+                                     isolated, connected, ``z_mu``, cycle rank and the
+                                     stress per loop order (:func:`loop_record`)
+``/particles``        x-raw-ndarray  per sample: one :data:`PARTICLE_DTYPE` row per particle
+``/contacts``         x-raw-ndarray  per sample: one :data:`CONTACT_DTYPE` row per contact
+``/loops/cycles``     x-raw-ndarray  per sample with loops: one :func:`cycle_dtype` row per
+                                     loop (its order and its node cycle, padded with -1)
+``/rigidity``         json           per sample with rigid clusters: their number, the
+                                     largest-cluster fraction, the fraction of particles
+                                     in clusters, floppy modes (:func:`rigidity_record`)
+``/rigidity/labels``  x-raw-ndarray  per sample with rigid clusters: one
+                                     :data:`RIGIDITY_LABEL_DTYPE` row per particle
+====================  =============  =====================================================
 
 JSON channels carry a ``jsonschema`` generated from pydantic models; non-finite
 numbers are written as ``null`` (strict JSON) and read back as NaN. A raw message is
