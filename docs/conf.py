@@ -6,13 +6,11 @@ the tutorial notebook is executed once per build with myst-nb, and the API refer
 is generated from the docstrings (numpydoc style) by autosummary.
 """
 
-import os
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-os.environ.setdefault("MPLBACKEND", "Agg")
 
 project = "loopdem"
 author = "the loopdem developers"

@@ -31,7 +31,7 @@ CHROMIUM_FLAGS = [
     "--disable-sync",
 ]
 #: the site's sections, as the theme's navigation names them
-SECTIONS = ["Getting started", "User guide", "API reference"]
+SECTIONS = ["Getting started", "Tutorial", "User guide", "API reference"]
 
 
 def _chromium() -> str:
