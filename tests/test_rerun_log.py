@@ -314,7 +314,7 @@ def test_scalars_every_is_checked():
 
 
 def test_the_committed_first_open_screenshot_shows_what_a_user_must_see():
-    """The README's screenshot (docs/figures/rerun_first_open.png), read by the analysis."""
+    """The viewer guide's screenshot (docs/figures/rerun_first_open.png), read by the analysis."""
     from pathlib import Path
 
     from workflows.screenshot_analysis import describe

@@ -99,7 +99,7 @@ def test_expansion_grid_points_derived_and_stable_ids():
     # the first grid key varies slowest; logspace values read as written
     assert [p.values["control.stress"] for p in points[:3]] == [1.0, 10.0, 100.0]
     assert points[-1].values == {"particles.area_fraction": 0.8, "control.stress": 5.0}
-    # derived fields follow the stress (the README's kn rule), kt from the derived kn
+    # derived fields follow the stress (the kn rule of docs/guide/models.md), kt from the derived kn
     contact = {p.values["control.stress"]: p.scene.models[1] for p in points}
     assert contact[1.0].kn == 1000.0 and contact[100.0].kn == 10000.0
     assert contact[100.0].kt == 5000.0
@@ -673,9 +673,15 @@ def test_divergence_fit_flags_data_without_a_finite_divergence():
     assert fit.alpha > 0.99 * ALPHA_MAX
 
 
-def test_the_slurm_example_of_the_readme_builds_its_workers_job_script():
-    """The README's dask-jobqueue example, as far as it runs without SLURM: the job script."""
+def test_the_slurm_example_of_the_sweeps_guide_builds_its_workers_job_script():
+    """The dask-jobqueue example of the sweeps guide, as far as it runs without SLURM."""
     dask_jobqueue = pytest.importorskip("dask_jobqueue")
+    guide = (Path(__file__).resolve().parent.parent / "docs" / "guide" / "sweeps.md").read_text()
+    example = " ".join(guide.split("cluster = SLURMCluster(", 1)[1].split(")", 1)[0].split())
+    assert example == (  # the page shows what this test builds
+        'queue="normal", cores=1, processes=1, memory="2GB", walltime="04:00:00", '
+        'job_script_prologue=["export NUMBA_CACHE_DIR=$TMPDIR/numba-cache"]'
+    )
     cluster = dask_jobqueue.SLURMCluster(
         queue="normal", cores=1, processes=1, memory="2GB", walltime="04:00:00",
         job_script_prologue=["export NUMBA_CACHE_DIR=$TMPDIR/numba-cache"],

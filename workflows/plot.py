@@ -36,7 +36,7 @@ from observers.log_reader import read_run, run_segments
 
 __all__ = ["RunSeries", "load_series", "plot", "plot_run", "plot_sweep", "sweep_transient"]
 
-#: The overlap the contact stiffness should keep below (README, PHYSICS.md §8.5) [a_bar].
+#: The overlap the contact stiffness should keep below (guide/models.md, PHYSICS.md §8.5) [a_bar].
 OVERLAP_TARGET = 0.03
 
 

@@ -23,7 +23,7 @@ few seconds later without any input. Run it as::
     python -m workflows.viewer_screenshot runs/quickstart/run.rrd -o shot.png
 
 which also prints what :mod:`workflows.screenshot_analysis` finds on it;
-``--compact docs/figures/rerun_first_open.png`` writes the README's copy (256
+``--compact docs/figures/rerun_first_open.png`` writes the viewer guide's copy (256
 colours). ``tests/test_rerun_viewer.py`` asserts on the same measurements; it is
 skipped, with the reason, where :func:`viewer_unavailable` says the viewer cannot
 start.
@@ -347,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
         "--window", default=f"{WINDOW[0]}x{WINDOW[1]}", help="window size in pixels (1600x1000)"
     )
     parser.add_argument(
-        "--compact", metavar="PNG", help="also write a 256-colour copy (the README's figure)"
+        "--compact", metavar="PNG", help="also write a 256-colour copy (the viewer guide's figure)"
     )
     args = parser.parse_args(argv)
     width, _, height = args.window.partition("x")
