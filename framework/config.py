@@ -227,6 +227,36 @@ class RunConfig(_Strict):
     jam_strain: float = Field(
         0.01, gt=0.0, description="strain a flowing run advances within the jam window"
     )
+    jam_test: Literal["viscosity", "standstill"] = Field(
+        "viscosity",
+        description="stress control: viscosity = the jam_viscosity threshold; standstill = "
+        "jammed when strain, non-affine displacements and contacts stand still over "
+        "jam_window (framework.jamming, PHYSICS.md §8.7)",
+    )
+    jam_window: float | None = Field(
+        None,
+        gt=0.0,
+        description="standstill window W [1/gd0] (null: 1000 contact relaxation times, "
+        "framework.jamming.standstill_window)",
+    )
+    jam_still_strain: float = Field(
+        1e-5, gt=0.0, description="standstill: largest strain change within the window"
+    )
+    jam_still_displacement: float = Field(
+        1e-3, gt=0.0, description="standstill: largest non-affine displacement [a] in the window"
+    )
+    budget_steps: int | None = Field(
+        None,
+        gt=0,
+        description="stop as 'undecided (creeping)' at this step count (the run's step, "
+        "restored by a resume) if it neither reached its length nor jammed (null: none)",
+    )
+    budget_cpu_minutes: float | None = Field(
+        None,
+        gt=0.0,
+        description="stop as 'undecided (creeping)' after this much CPU time of the process "
+        "in one run segment (null: none)",
+    )
     checkpoints: CheckpointScheduleConfig | Literal[False] = Field(
         CheckpointScheduleConfig(), description="periodic checkpoints; false (or off): none"
     )
@@ -461,6 +491,12 @@ IDENTITY_NEUTRAL_DEFAULTS: dict[tuple[str, ...], Any] = {
     ("integrator", "error_tolerance"): None,
     ("run", "jam_viscosity"): 1e7,
     ("run", "jam_strain"): 0.01,
+    ("run", "jam_test"): "viscosity",
+    ("run", "jam_window"): None,
+    ("run", "jam_still_strain"): 1e-5,
+    ("run", "jam_still_displacement"): 1e-3,
+    ("run", "budget_steps"): None,
+    ("run", "budget_cpu_minutes"): None,
     ("observers", "rerun", "scalars_every"): None,
     ("run", "checkpoints"): {"strain_fraction": 0.1, "wall_minutes": 10.0},
     ("observers", "checkpoint", "wall_minutes"): 10.0,

@@ -1,5 +1,14 @@
 """Shear jamming under imposed stress: a run that stopped flowing is a result, not a hang.
 
+Two tests exist. :class:`StandstillCriterion` (``run.jam_test: standstill``) rests on
+the state: over a window of ``W`` time units, long against the slowest relaxation of
+a contact (:func:`standstill_window`, PHYSICS.md §8.7), the strain stays within
+``1e-5`` of its value at the window's start, every particle's non-affine
+displacement within ``1e-3 a`` and the set of contacts is the same at every step
+(none made, none broken). The older :class:`JamCriterion` (``run.jam_test:
+viscosity``, the default that keeps the committed scenes' meaning) is a viscosity
+threshold, described next.
+
 Under stress control a dense frictional state can stop flowing (shear jamming, the
 seed's discussion of DST): the shear rate decays to zero and the run would take
 steps forever without reaching its strain. :class:`JamCriterion` turns that into a
@@ -16,7 +25,22 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from framework.state import State
+
+#: The standstill window in units of the slowest relaxation time of one contact
+#: (:func:`contact_relaxation_time`): network modes softer than a contact's spring by
+#: up to this factor relax within the window (PHYSICS.md §8.7).
+WINDOW_RELAXATIONS = 1000.0
+#: A standstill window spans at least this many steps (with implicit springs the step
+#: of a still state grows to ``1e6 / kn``, longer than the window: a window of one or
+#: two steps would test nothing).
+MIN_WINDOW_STEPS = 100
 
 
 @dataclass(frozen=True)
@@ -86,8 +110,243 @@ class JamDetector:
             time - start_time >= self.window and abs(strain - start_strain) < self.criterion.strain
         )
 
+    def observe(self, state: State) -> bool:
+        """:meth:`update` with the clocks of ``state`` (the interface of both detectors)."""
+        return self.update(state.time, state.strain)
+
+    def describe(self) -> str:
+        """Why the run counts as jammed (the run summary's message)."""
+        return (
+            f"the strain advanced by less than {self.criterion.strain:g} over the last "
+            f"{self.window:.4g} time units (mean eta_r above {self.criterion.viscosity:.3g})"
+        )
+
     def mean_viscosity(self, time: float, strain: float, stress: float) -> float:
         """sigma~ over the mean rate since the oldest mark (inf when the strain stood still)."""
         start_time, start_strain = self._marks[0] if self._marks else (time, strain)
         advanced = abs(strain - start_strain)
         return stress * (time - start_time) / advanced if advanced > 0 else math.inf
+
+
+def contact_relaxation_time(
+    kn: float, regularization: float | None = None, dashpot_time: float = 0.0
+) -> float:
+    """The slowest relaxation time of one contact's normal spring [1/gd0].
+
+    A contact spring of stiffness ``kn a_bar`` relaxes against the largest normal
+    resistance its particles meet: the squeeze lubrication of a near-contact pair,
+    ``XA11 = a_i g1 / delta_L`` (PHYSICS.md §4.3; ``a / (4 delta_L)`` for equal
+    disks, the same ratio to ``kn a_bar`` for every pair of the 1:1.4 mixture within
+    6 %), the contact dashpot (``tau_n``, §6.2) or the Stokes drag of a small disk
+    (1 in code units, §3). Hence ``max(1 / (4 delta_L), 1, kn tau_n) / kn``.
+
+    Parameters
+    ----------
+    kn : float
+        Normal spring constant [F0/a].
+    regularization : float or None
+        Lubrication regularisation delta_L (None: no lubrication).
+    dashpot_time : float
+        Contact dashpot relaxation time tau_n [1/gd0] (0: none).
+
+    Returns
+    -------
+    float
+        The relaxation time [1/gd0].
+
+    Examples
+    --------
+    >>> round(contact_relaxation_time(3000.0, 1e-3, 1e-3), 6)  # sigma~ = 30 of the seed
+    0.083333
+    """
+    if not kn > 0:
+        raise ValueError(f"kn must be > 0, got {kn}")
+    resistance = max(1.0, kn * dashpot_time)
+    if regularization is not None:
+        resistance = max(resistance, 1.0 / (4.0 * regularization))
+    return resistance / kn
+
+
+def standstill_window(
+    kn: float, regularization: float | None = None, dashpot_time: float = 0.0
+) -> float:
+    """The default standstill window ``W`` [1/gd0]: :data:`WINDOW_RELAXATIONS` relaxations.
+
+    Examples
+    --------
+    >>> round(standstill_window(1e4, 1e-3, 1e-3), 6)  # sigma~ = 100 of the seed
+    25.0
+    """
+    return WINDOW_RELAXATIONS * contact_relaxation_time(kn, regularization, dashpot_time)
+
+
+@dataclass(frozen=True)
+class StandstillCriterion:
+    """A jam test on the state (module docstring).
+
+    Parameters
+    ----------
+    window : float
+        Time W [1/gd0] over which the state must stand still, > 0.
+    strain : float
+        Largest change of the strain within the window.
+    displacement : float
+        Largest net non-affine displacement of any particle within the window [a].
+    min_steps : int
+        Fewest steps the window spans.
+    """
+
+    window: float
+    strain: float = 1e-5
+    displacement: float = 1e-3
+    min_steps: int = MIN_WINDOW_STEPS
+
+    def __post_init__(self) -> None:
+        for name in ("window", "strain", "displacement"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"standstill {name} must be > 0, got {getattr(self, name)}")
+        if self.min_steps < 1:
+            raise ValueError(f"standstill min_steps must be >= 1, got {self.min_steps}")
+
+
+@dataclass
+class StandstillRecord:
+    """What a :class:`StandstillDetector` saw: its restarts by cause and its longest still span.
+
+    Attributes
+    ----------
+    restarts : dict
+        Windows restarted because the strain moved (``strain``), a particle moved
+        (``displacement``) or a contact was made or broken (``contacts``).
+    longest : float
+        The longest span [1/gd0] over which all three held.
+    longest_steps : int
+        Its steps.
+    """
+
+    restarts: dict[str, int] = field(
+        default_factory=lambda: {"strain": 0, "displacement": 0, "contacts": 0}
+    )
+    longest: float = 0.0
+    longest_steps: int = 0
+
+
+class StandstillDetector:
+    """Watches the state step by step and says when it has stood still for a window.
+
+    Each step is compared with the state at the window's start: strain, non-affine
+    displacement ``x(t) - x(t0) - (gamma(t) - gamma(t0)) y(t0) e_x`` (Lees-Edwards
+    minimal image at the current offset, so a particle that crossed the box counts its
+    true travel) and the sorted contact keys. Any of them out of bounds starts a new
+    window at that step.
+
+    Parameters
+    ----------
+    criterion : StandstillCriterion
+        Window and thresholds.
+    state : State
+        The state at the start of the run.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from framework.box import LeesEdwardsBox
+    >>> from framework.state import State
+    >>> state = State(np.array([[1.0, 1.0], [4.0, 4.0]]), np.zeros(2), np.ones(2),
+    ...               LeesEdwardsBox(10.0, 10.0))
+    >>> detector = StandstillDetector(StandstillCriterion(window=1.0, min_steps=5), state)
+    >>> still = []
+    >>> for k in range(20):
+    ...     state.time += 0.125
+    ...     still.append(detector.observe(state))
+    >>> still.index(True)  # the eighth step completes a window of 1.0
+    7
+    """
+
+    def __init__(self, criterion: StandstillCriterion, state: State) -> None:
+        self.criterion = criterion
+        self.window = criterion.window
+        self.record = StandstillRecord()
+        self._restart(state)
+
+    def _restart(self, state: State) -> None:
+        self._time = state.time
+        self._strain = state.strain
+        self._positions = state.positions.copy()
+        self._keys = state.contacts.keys.copy()
+        self._steps = 0
+
+    def nonaffine_displacement(self, state: State) -> np.ndarray:
+        """(N,) net non-affine displacement [a] of every particle since the window's start."""
+        separation, _ = state.box.minimal_image(state.positions - self._positions)
+        separation[:, 0] -= (state.strain - self._strain) * self._positions[:, 1]
+        separation[:, 0] -= state.box.lx * np.floor(separation[:, 0] / state.box.lx + 0.5)
+        return np.hypot(separation[:, 0], separation[:, 1])
+
+    def observe(self, state: State) -> bool:
+        """Record the state after a step; True when it stood still for a whole window."""
+        criterion = self.criterion
+        self._steps += 1
+        cause = None
+        if abs(state.strain - self._strain) >= criterion.strain:
+            cause = "strain"
+        elif not np.array_equal(state.contacts.keys, self._keys):
+            cause = "contacts"
+        elif np.max(self.nonaffine_displacement(state)) >= criterion.displacement:
+            cause = "displacement"
+        if cause is not None:
+            self.record.restarts[cause] += 1
+            self._restart(state)
+            return False
+        span = state.time - self._time
+        if span > self.record.longest:
+            self.record.longest, self.record.longest_steps = span, self._steps
+        return span >= self.window and self._steps >= criterion.min_steps
+
+    @property
+    def still_since(self) -> tuple[float, float]:
+        """Time and strain at the start of the current window."""
+        return self._time, self._strain
+
+    def describe(self) -> str:
+        """Why the run counts as jammed (the run summary's message)."""
+        return (
+            f"standing still for {self.window:.4g} time units (at least "
+            f"{self.criterion.min_steps} steps): strain within {self.criterion.strain:g}, "
+            f"every non-affine displacement within {self.criterion.displacement:g} a, "
+            "no contact made or broken"
+        )
+
+
+@dataclass(frozen=True)
+class RunBudget:
+    """What a run may spend before it ends as ``undecided (creeping)``.
+
+    A run that reaches neither its length nor a jam within the budget has neither
+    flowed nor been shown jammed: it stops with status ``undecided`` (a result with
+    its last numbers, not a failure).
+
+    Parameters
+    ----------
+    steps : int or None
+        Largest step count (the state's step, restored by a resume).
+    cpu_seconds : float or None
+        Largest CPU time of the process [s] within one call of ``Simulation.run``.
+    """
+
+    steps: int | None = None
+    cpu_seconds: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.steps is not None and self.steps < 1:
+            raise ValueError(f"budget steps must be >= 1, got {self.steps}")
+        if self.cpu_seconds is not None and not self.cpu_seconds > 0:
+            raise ValueError(f"budget cpu_seconds must be > 0, got {self.cpu_seconds}")
+
+    def spent(self, step: int, cpu_seconds: float) -> str | None:
+        """The reason the budget is spent at ``step`` after ``cpu_seconds``, else None."""
+        if self.steps is not None and step >= self.steps:
+            return f"step budget of {self.steps} steps spent"
+        if self.cpu_seconds is not None and cpu_seconds >= self.cpu_seconds:
+            return f"CPU budget of {self.cpu_seconds / 60:.4g} minutes spent"
+        return None

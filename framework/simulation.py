@@ -35,7 +35,13 @@ from framework.dynamics import EinsteinConvention, einstein_viscosity, solve_mot
 from framework.errors import InstabilityError, LoopdemError, ObserverError, RunInterrupted
 from framework.forces import ContactModel, Evaluation, ForceModel, Motion
 from framework.integrators import Euler, Integrator, StepRule
-from framework.jamming import JamCriterion, JamDetector
+from framework.jamming import (
+    JamCriterion,
+    JamDetector,
+    RunBudget,
+    StandstillCriterion,
+    StandstillDetector,
+)
 from framework.neighbours import NeighbourList, Pairs
 from framework.observables import build_snapshot, relative_viscosity
 from framework.observer import (
@@ -94,9 +100,12 @@ class Simulation:
         Extra reduced gap of the Verlet list (:class:`~framework.neighbours.NeighbourList`);
         the sparse pattern of R_FU is built from the same candidates, so it
         stays valid for as long as the list.
-    jamming : JamCriterion or None
+    jamming : JamCriterion, StandstillCriterion or None
         When a stress-controlled run counts as jammed and stops with status
         ``"jammed"`` (:mod:`framework.jamming`); None: never.
+    budget : RunBudget or None
+        Steps or CPU time after which a run that neither reached its length nor
+        jammed stops with status ``"undecided"``; None: no budget.
 
     Examples
     --------
@@ -125,7 +134,8 @@ class Simulation:
         overlap_limit: float = 0.1,
         solver_backend: str = "auto",
         neighbour_skin: float = 0.2,
-        jamming: JamCriterion | None = JamCriterion(),  # noqa: B008 (frozen, immutable)
+        jamming: JamCriterion | StandstillCriterion | None = JamCriterion(),  # noqa: B008 (frozen, immutable)
+        budget: RunBudget | None = None,
     ) -> None:
         if not stress_volume_thickness > 0:
             raise ValueError(f"stress_volume_thickness must be > 0, got {stress_volume_thickness}")
@@ -153,6 +163,9 @@ class Simulation:
         )
         self.overlap_limit = float(overlap_limit)
         self.jamming = jamming
+        self.budget = budget
+        #: the jam detector of the last run (its record says what it saw), or None
+        self.jam_detector: JamDetector | StandstillDetector | None = None
         #: seconds spent per section of the step (framework.timing)
         self.timers = Timers()
         self.solver = ResistanceSolver(state.n_particles, solver_backend, self.timers)
@@ -414,8 +427,9 @@ class Simulation:
         -------
         RunSummary
             Steps, final strain and time, wall seconds and status (``"completed"``,
-            or ``"jammed"`` when a stress-controlled run stopped flowing,
-            :mod:`framework.jamming`: every observer then takes a final sample);
+            ``"jammed"`` when a stress-controlled run stopped flowing,
+            :mod:`framework.jamming`: every observer then takes a final sample, or
+            ``"undecided"`` when the budget was spent first: the same final sample);
             also passed to every observer's ``on_end``.
 
         Raises
@@ -438,7 +452,10 @@ class Simulation:
         started = wallclock.perf_counter()
         steps = 0
         detector = self._jam_detector()
+        self.jam_detector = detector
         jammed = False
+        undecided: str | None = None
+        cpu_started = wallclock.process_time()
         stop = _StopRequest(handle_signals)
         opened: list[Observer] = []  # the observers whose on_start ran: they get on_end
         try:
@@ -469,9 +486,13 @@ class Simulation:
                     self.step(target - state.strain, end_time - state.time)
                     steps += 1
                     self._snap_strain(target)
-                    jammed = detector is not None and detector.update(state.time, state.strain)
+                    jammed = detector is not None and detector.observe(state)
+                    if not jammed and self.budget is not None:
+                        undecided = self.budget.spent(
+                            state.step, wallclock.process_time() - cpu_started
+                        )
                     due = [k for k, s in enumerate(schedules) if s.due(state.strain)]
-                    if jammed:  # a final sample of every observer, then stop
+                    if jammed or undecided:  # a final sample of every observer, then stop
                         due = list(range(len(self.observers)))
                     if due:
                         observed = perf_counter()
@@ -483,7 +504,7 @@ class Simulation:
                     wall_calls.call_due(self)
                     if monitor is not None:
                         monitor.update(state.strain - before, self._rate_and_viscosity)
-                    if jammed:
+                    if jammed or undecided:
                         break
         except BaseException as error:  # every failure closes the observers' files
             interrupted = isinstance(error, RunInterrupted | KeyboardInterrupt)
@@ -503,18 +524,22 @@ class Simulation:
         if jammed:
             assert detector is not None
             summary.status = "jammed"
+            summary.error = f"jammed at strain {self.state.strain:.6g}: {detector.describe()}"
+        elif undecided:
+            summary.status = "undecided"
             summary.error = (
-                f"jammed at strain {self.state.strain:.6g}: the strain advanced by less than "
-                f"{detector.criterion.strain:g} over the last {detector.window:.4g} time units "
-                f"(mean eta_r above {detector.criterion.viscosity:.3g})"
+                f"undecided (creeping) at strain {self.state.strain:.6g}: {undecided} before "
+                "the run reached its length or passed the jam test"
             )
         self._finish(summary, monitor, opened)
         return summary
 
-    def _jam_detector(self) -> JamDetector | None:
+    def _jam_detector(self) -> JamDetector | StandstillDetector | None:
         """A fresh jam detector for a stress-controlled run with a criterion, else None."""
         if self.jamming is None or not isinstance(self.control, StressControl):
             return None
+        if isinstance(self.jamming, StandstillCriterion):
+            return StandstillDetector(self.jamming, self.state)
         return JamDetector(self.jamming, self.control.stress)
 
     def _rate_and_viscosity(self) -> tuple[float, float]:

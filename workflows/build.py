@@ -30,7 +30,7 @@ from framework.control import Control, RateControl, StressControl
 from framework.errors import ConfigError, InstabilityError
 from framework.forces import ForceModel
 from framework.integrators import Euler, Integrator, PredictorCorrector, StepRule
-from framework.jamming import JamCriterion
+from framework.jamming import JamCriterion, RunBudget, StandstillCriterion, standstill_window
 from framework.observer import Observer
 from framework.resistance import unavailable_backend
 from framework.simulation import Simulation
@@ -113,11 +113,41 @@ def build_control(scene: SceneConfig) -> Control:
     return StressControl(scene.control.stress)
 
 
-def jam_criterion(scene: SceneConfig) -> JamCriterion | None:
-    """When the scene's run counts as jammed (``run.jam_viscosity``, ``run.jam_strain``)."""
-    if scene.run.jam_viscosity is None:
+def jam_criterion(scene: SceneConfig) -> JamCriterion | StandstillCriterion | None:
+    """When the scene's run counts as jammed (``run.jam_test`` and its keys).
+
+    ``viscosity``: the ``run.jam_viscosity`` threshold over ``run.jam_strain`` (None
+    when the threshold is null); ``standstill``: the state test over
+    ``run.jam_window``, by default :func:`framework.jamming.standstill_window` of the
+    scene's stiffest spring, lubrication regularisation and dashpot.
+    """
+    run = scene.run
+    if run.jam_test == "standstill":
+        window = run.jam_window
+        if window is None:
+            springs = [m for m in scene.models if m.type == "linear_spring_contact"]
+            if not springs:
+                raise ConfigError("run.jam_test standstill needs run.jam_window without springs")
+            lubrication = [m for m in scene.models if m.type == "lubrication"]
+            dashpot = springs[0].dashpot
+            window = standstill_window(
+                springs[0].kn,
+                lubrication[0].regularization if lubrication else None,
+                dashpot.relaxation_time if dashpot is not None else 0.0,
+            )
+        return StandstillCriterion(window, run.jam_still_strain, run.jam_still_displacement)
+    if run.jam_viscosity is None:
         return None
-    return JamCriterion(scene.run.jam_viscosity, scene.run.jam_strain)
+    return JamCriterion(run.jam_viscosity, run.jam_strain)
+
+
+def run_budget(scene: SceneConfig) -> RunBudget | None:
+    """The scene's budget (``run.budget_steps``, ``run.budget_cpu_minutes``), or None."""
+    run = scene.run
+    if run.budget_steps is None and run.budget_cpu_minutes is None:
+        return None
+    cpu = None if run.budget_cpu_minutes is None else 60.0 * run.budget_cpu_minutes
+    return RunBudget(steps=run.budget_steps, cpu_seconds=cpu)
 
 
 def build_integrator(scene: SceneConfig) -> tuple[Integrator, StepRule]:
@@ -213,6 +243,7 @@ def build_simulation(scene: SceneConfig, output_dir: str | Path | None = None) -
             overlap_limit=scene.run.overlap_limit,
             solver_backend=scene.run.solver,
             jamming=jam_criterion(scene),
+            budget=run_budget(scene),
         )
     except (InstabilityError, ValueError) as error:
         raise ConfigError(

@@ -13,6 +13,9 @@ code  meaning
       :mod:`framework.jamming`); a result, with a final sample and checkpoint
 5     an observer raised: the run stopped cleanly (every log closed, a final
       checkpoint, status ``failed`` naming the observer); resume after fixing it
+6     undecided (creeping): the run spent its budget (``run.budget_steps``,
+      ``run.budget_cpu_minutes``) before it reached its length or passed the jam
+      test; a result, with a final sample and checkpoint
 70    internal error: a bug in loopdem (the message asks for ``--debug`` and a report)
 74    input/output error while running (disk full, a file system gone)
 75    wall-clock limit (``--walltime``) reached; continue with ``--resume``
@@ -29,6 +32,7 @@ EXIT_BAD_INPUT = 2
 EXIT_NUMERICAL = 3
 EXIT_JAMMED = 4
 EXIT_OBSERVER = 5
+EXIT_UNDECIDED = 6
 EXIT_INTERNAL = 70
 EXIT_IO = 74
 EXIT_WALLTIME = 75

@@ -52,6 +52,7 @@ from workflows.exit_codes import (
     EXIT_OBSERVER,
     EXIT_SIGINT,
     EXIT_SIGTERM,
+    EXIT_UNDECIDED,
     EXIT_WALLTIME,
 )
 from workflows.memory_estimate import check_memory, particle_count
@@ -372,6 +373,9 @@ def _execute(
     if summary.status == "jammed":
         print(f"loopdem: {summary.error}; the run stopped there (exit code {EXIT_JAMMED})")
         return EXIT_JAMMED
+    if summary.status == "undecided":
+        print(f"loopdem: {summary.error} (exit code {EXIT_UNDECIDED})")
+        return EXIT_UNDECIDED
     return 0
 
 

@@ -30,7 +30,7 @@ from workflows.progress import format_duration
 from workflows.sweep import store as sweep_store
 from workflows.sweep.points import SweepPoint, expand
 from workflows.sweep.spec import SweepConfig, load_sweep
-from workflows.sweep.table import failed_row, write_table
+from workflows.sweep.table import UNDECIDED, failed_row, write_table
 from workflows.sweep.worker import DONE_FILE, PointTask, is_done, run_point, stored_row
 
 if TYPE_CHECKING:
@@ -81,7 +81,8 @@ def _update_store(
         return
     for point in points:
         row = rows.get(point.id)
-        if point.id in stored or row is None or row.get("status") not in ("completed", "jammed"):
+        finished = ("completed", "jammed", UNDECIDED)
+        if point.id in stored or row is None or row.get("status") not in finished:
             continue
         folder = out / "points" / point.id
         marker = folder / DONE_FILE
@@ -143,6 +144,8 @@ class _Progress:
             )
             if row.get("status") == "jammed":
                 cut = f" JAMMED at strain {row['strain_reached']:.3g},"
+            if row.get("status") == UNDECIDED:
+                cut = f" UNDECIDED (creeping, budget spent) at strain {row['strain_reached']:.3g},"
             self.write(
                 f"{count} done    {self.labels[point.id]}:{cut} eta_steady "
                 f"{row['eta_steady_mean']:.4g} "

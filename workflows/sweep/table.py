@@ -348,9 +348,46 @@ def row_from_records(
     row.update({k: done[k] for k in ("redone_for_speed", "redone_for_target") if k in done})
     if done.get("jammed"):
         mark_jammed(row, float(done.get("strain", math.nan)))
+    elif done.get("undecided"):
+        mark_undecided(row, float(done.get("strain", math.nan)), series)
     return row
 
 
 def mark_jammed(row: dict[str, Any], strain: float) -> None:
     """Status ``jammed`` (a result: the run stopped flowing at ``strain``)."""
     row.update(status="jammed", error=f"jammed at strain {strain:.6g}")
+
+
+#: The status of a point that neither flowed to its strain nor passed the jam test
+#: within its budget (``run.budget_steps``, ``run.budget_cpu_minutes``).
+UNDECIDED = "undecided (creeping)"
+
+
+def mark_undecided(row: dict[str, Any], strain: float, series: Mapping[str, Any]) -> None:
+    """Status ``undecided (creeping)`` with the point's last numbers.
+
+    The last numbers are the final sample's (taken when the budget ran out):
+    ``last_strain``, ``last_eta_r`` (the instantaneous sigma~ / gd~), ``last_Z_mu``,
+    ``last_n_3`` and ``last_interval_eta_r``, the mean viscosity sigma~ dt / dgamma
+    between the last two samples.
+    """
+    row.update(status=UNDECIDED, error=f"undecided (creeping) at strain {strain:.6g}")
+
+    def last(key: str, back: int = 1) -> float:
+        values = np.asarray(series.get(key, ()), dtype=np.float64)
+        return float(values[-back]) if len(values) >= back else math.nan
+
+    strain_step = last("rheology/strain") - last("rheology/strain", 2)
+    stress = row.get("sigma")
+    interval = (
+        float(stress) * (last("rheology/time") - last("rheology/time", 2)) / strain_step
+        if stress is not None and strain_step and math.isfinite(strain_step)
+        else math.nan
+    )
+    row.update(
+        last_strain=last("rheology/strain"),
+        last_eta_r=last("rheology/eta_r"),
+        last_Z_mu=last("rheology/Z_mu"),
+        last_n_3=last("loops/n_3"),
+        last_interval_eta_r=interval,
+    )

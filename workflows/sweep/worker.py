@@ -34,7 +34,7 @@ from workflows.build import build_simulation
 from workflows.run_folder import LOCK_NAME, RunLock
 from workflows.runner import attach_checkpoints
 from workflows.sweep import store as sweep_store
-from workflows.sweep.table import mark_jammed, point_row, row_from_records
+from workflows.sweep.table import mark_jammed, mark_undecided, point_row, row_from_records
 
 if TYPE_CHECKING:
     pass
@@ -340,12 +340,13 @@ def _run_segment(
             restore(sim, checkpoint)
             strain = (scene.run.strain or 0.0) - sim.state.strain
             report({"event": "progress", "strain": sim.state.strain, "eta_r": float("nan")})
-        truncated = jammed = False
+        truncated = jammed = undecided = False
         if strain is None or strain > 1e-9 * max(1.0, total):
             try:
                 # to the scene's strain itself, so that a resumed point lands on it exactly
                 summary = sim.run(until_strain=scene.run.strain, walltime=task.walltime)
                 jammed = summary.status == "jammed"
+                undecided = summary.status == "undecided"
             except SweepCancelled:
                 raise
             except RunInterrupted as stop:
@@ -373,6 +374,8 @@ def _run_segment(
         row.update(redos)
         if jammed:
             mark_jammed(row, sim.state.strain)
+        elif undecided:
+            mark_undecided(row, sim.state.strain, series)
         _write_json(folder / "summary.json", row)
         _write_json(
             folder / DONE_FILE,
@@ -384,6 +387,7 @@ def _run_segment(
                 "resumed_from_strain": None if checkpoint is None else checkpoint.strain,
                 "truncated": truncated,
                 "jammed": jammed,
+                "undecided": undecided,
                 "walltime": task.walltime,
                 "wall_s": row["wall_s"],
                 **redos,
