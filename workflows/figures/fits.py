@@ -22,8 +22,10 @@ from workflows.figures.data import SweepData
 
 __all__ = [
     "DivergenceFit",
+    "JammingFractionFit",
     "collapse_measures",
     "fit_divergence",
+    "fit_jamming_fraction",
     "neighbour_scatter",
     "write_fits",
 ]
@@ -313,3 +315,84 @@ def write_fits(data: SweepData, measures: dict[str, Any], path: Path) -> Path:
     }
     path.write_text(json.dumps(jsonable(summary), indent=1, allow_nan=False) + "\n")
     return path
+
+
+@dataclass(frozen=True)
+class JammingFractionFit:
+    """Fit of ``eta_r^(-1/2) = c (phi_J - phi)`` (Mari et al. 2014; Singh et al. 2018).
+
+    Attributes
+    ----------
+    phi_j, phi_j_err : float
+        The area fraction where the fitted line reaches zero (eta_r diverges) and its
+        standard error.
+    slope, intercept : float
+        The line ``eta_r^(-1/2) = intercept + slope phi``.
+    points : int
+        Points fitted.
+    reduced_chi2 : float
+        chi^2 per degree of freedom (NaN with two points); the covariance is scaled by
+        it when above 1.
+    """
+
+    phi_j: float
+    phi_j_err: float
+    slope: float
+    intercept: float
+    points: int
+    reduced_chi2: float
+
+
+def fit_jamming_fraction(
+    phi: np.ndarray, eta: np.ndarray, eta_err: np.ndarray
+) -> JammingFractionFit | None:
+    """Weighted straight line through ``eta_r^(-1/2)`` against phi, and where it reaches 0.
+
+    Near jamming ``eta_r ~ (phi_J - phi)^(-2)``, so ``eta_r^(-1/2)`` is linear in phi
+    with its zero at phi_J. Each point is weighted by the error of ``eta_r^(-1/2)``,
+    ``err / (2 eta_r^(3/2))``; the error of phi_J = −intercept / slope is propagated
+    from the covariance of the line (scaled by the reduced chi^2 when above 1).
+
+    Parameters
+    ----------
+    phi : (n,) float
+        Area fractions.
+    eta, eta_err : (n,) float
+        Steady relative viscosities and their standard errors (> 0).
+
+    Returns
+    -------
+    JammingFractionFit or None
+        None with fewer than two usable points or a line that does not fall with phi.
+
+    Examples
+    --------
+    >>> phi = np.array([0.70, 0.74, 0.78])
+    >>> eta = 4.0 * (1 - phi / 0.84) ** -2  # diverging at 0.84
+    >>> fit = fit_jamming_fraction(phi, eta, 0.01 * eta)
+    >>> round(fit.phi_j, 10)
+    0.84
+    """
+    phi, eta, eta_err = (np.asarray(v, dtype=float) for v in (phi, eta, eta_err))
+    good = np.isfinite(phi) & np.isfinite(eta) & (eta > 0) & np.isfinite(eta_err) & (eta_err > 0)
+    phi, eta, eta_err = phi[good], eta[good], eta_err[good]
+    if len(phi) < 2 or np.ptp(phi) == 0:
+        return None
+    y = eta**-0.5
+    sigma = 0.5 * eta_err * eta**-1.5
+    design = np.column_stack([np.ones_like(phi), phi]) / sigma[:, None]
+    normal = design.T @ design
+    covariance = np.linalg.inv(normal)
+    intercept, slope = covariance @ (design.T @ (y / sigma))
+    if not slope < 0:
+        return None
+    dof = len(phi) - 2
+    chi2 = float(np.sum(((intercept + slope * phi - y) / sigma) ** 2) / dof) if dof else math.nan
+    if dof and chi2 > 1:
+        covariance = covariance * chi2
+    phi_j = -intercept / slope
+    gradient = np.array([-1.0 / slope, intercept / slope**2])
+    phi_j_err = float(math.sqrt(gradient @ covariance @ gradient))
+    return JammingFractionFit(
+        float(phi_j), phi_j_err, float(slope), float(intercept), len(phi), chi2
+    )

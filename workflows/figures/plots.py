@@ -56,6 +56,7 @@ def _curves(
     x: np.ndarray | None = None,
     legend: bool = True,
     legend_at: str = "best",
+    mark_jammed: bool = True,
 ) -> None:
     family = data.family(kind)
     x = data.column("sigma") if x is None else x
@@ -75,10 +76,14 @@ def _curves(
             label=label,
         )
         stopped = rows[jammed[rows]]
-        if stopped.size:  # the average up to the stop, drawn apart from the curve
+        if stopped.size and mark_jammed:  # no steady state: a mark at the axis top, no value
+            from matplotlib.transforms import blended_transform_factory
+
+            top = blended_transform_factory(ax.transData, ax.transAxes)
             ax.plot(
-                x[stopped], y[stopped], ls="none", marker="^", ms=6, mfc="none", color=colour,
-                label=None if marked else "jammed (average before the stop)",
+                x[stopped], np.full(stopped.size, 0.96), ls="none", marker="^", ms=6,
+                mfc="none", color=colour, transform=top, clip_on=False,
+                label=None if marked else "jammed (no steady state; at its stress)",
             )  # fmt: skip
             marked = True
     if legend and family:
@@ -136,7 +141,7 @@ def figure_flow_curves(data: SweepData, kind: str, path: Path) -> Path | None:
     left.set_title(f"(a) {_title(data, kind)}, {_sizes(data)}", fontsize=9)
     inset = left.inset_axes((0.1, 0.58, 0.36, 0.36))  # upper left: low stress, high eta
     rate = data.column("shear_rate_steady")
-    _curves(inset, data, kind, eta, eta_err, x=rate, legend=False)
+    _curves(inset, data, kind, eta, eta_err, x=rate, legend=False, mark_jammed=False)
     inset.set_xscale("log")
     inset.set_yscale("log")
     inset.set_xlabel(r"$\dot{\tilde\gamma}$", fontsize=7, labelpad=0)
