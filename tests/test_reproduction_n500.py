@@ -183,3 +183,22 @@ def test_jamming_fraction_fit_recovers_a_known_divergence():
     assert fit_jamming_fraction(phi, exact[::-1], 0.02 * exact) is None
     assert fit_jamming_fraction(phi[:1], exact[:1], exact[:1]) is None
     assert math.isnan(fit_jamming_fraction(phi[:2], exact[:2], 0.02 * exact[:2]).reduced_chi2)
+
+
+def test_the_four_threshold_jams_stop_close_to_the_flowing_viscosities(records):
+    """'Jams by threshold': last intervals 2.3e4-4.5e4, 1.6-3 x the largest flowing 1.46e4."""
+    largest, last = 0.0, {}
+    for point_id, record in records.items():
+        stress = record["row"]["sigma"]
+        intervals = interval_viscosities(series(STORE, point_id), stress)
+        if record["row"]["status"] == "completed":
+            largest = max(largest, float(intervals.max()))
+        elif not point_id.startswith("area_fraction0.78_stress100"):
+            last[point_id] = (float(intervals[-1]), record["done"]["strain"])
+    assert printed(largest / 1e4, "1.46")
+    assert len(last) == 4
+    assert printed(min(v for v, _ in last.values()) / 1e4, "2.3")
+    assert printed(max(v for v, _ in last.values()) / 1e4, "4.5")
+    assert 1.55 < min(v for v, _ in last.values()) / largest
+    assert max(v for v, _ in last.values()) / largest < 3.1
+    assert max(s for _, s in last.values()) < 0.63  # inside the discarded transient of 2
