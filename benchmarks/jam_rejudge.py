@@ -5,8 +5,9 @@ with ``run.jam_test: standstill`` (window and thresholds at their defaults,
 framework.jamming, PHYSICS.md §8.7) and a CPU budget instead of the viscosity
 threshold that stopped it, and run from strain 0 with the sweep's observers (the
 sample strains shorten steps, so they are part of the trajectory). Until the old stop
-the rerun repeats the committed run: the script compares its samples with the
-committed series and prints the largest relative difference of eta_r. A point ends
+the rerun repeats the committed run only to round-off (threads, BLAS): the script
+compares its samples with the committed series and records the relative difference of
+eta_r at the first sample and the strain from which the two differ by more than 1e-6. A point ends
 ``jammed`` (standing still over the window: at which strain), ``completed`` (flowed to
 strain 20) or ``undecided`` (budget spent: creeping). One row per point goes to the
 CSV as soon as the point ends, so a killed session keeps the points it finished.
@@ -50,8 +51,8 @@ COLUMNS = [
     "point_id", "old_status", "old_strain", "outcome", "strain_end", "jam_strain",
     "window", "still_span", "still_steps", "restarts_strain", "restarts_displacement",
     "restarts_contacts", "steps", "cpu_s", "wall_s", "eta_r_window", "eta_r_last_interval",
-    "eta_r_last", "Z_mu_last", "n_3_last", "max_overlap_last", "rerun_eta_r_max_rel_diff",
-    "rerun_samples_compared", "message",
+    "eta_r_last", "Z_mu_last", "n_3_last", "max_overlap_last", "rerun_first_sample_rel_diff",
+    "rerun_apart_from_strain", "message",
 ]  # fmt: skip
 
 
@@ -63,14 +64,23 @@ def _scene(sweep_name: str, point_id: str, cpu_minutes: float) -> Any:
     return parse_scene(data, f"{sweep_name}:{point_id}")
 
 
-def _compare(series: dict[str, np.ndarray], point_id: str) -> tuple[float, int]:
-    """Largest relative eta_r difference against the committed samples before the old stop."""
+def _compare(series: dict[str, np.ndarray], point_id: str) -> tuple[float, float]:
+    """How the rerun's eta_r samples compare with the committed ones before the old stop.
+
+    Returns the relative difference at the first sample and the strain of the first
+    sample that differs by more than 1e-6 (NaN when all shared samples agree): a rerun
+    repeats the committed trajectory only to round-off (threads, BLAS), and a dense
+    state amplifies that difference.
+    """
     committed = np.load(STORE / f"{point_id}.series.npz")
     old = committed["rheology/eta_r"][:-1]  # the last committed sample is the stop's
-    new = series["rheology/eta_r"][: len(old)]
-    if len(new) < len(old) or len(old) == 0:
-        return math.nan, len(new)
-    return float(np.max(np.abs(new / old - 1.0))), len(old)
+    shared = min(len(old), len(series["rheology/eta_r"]))
+    if shared == 0:
+        return math.nan, math.nan
+    difference = np.abs(series["rheology/eta_r"][:shared] / old[:shared] - 1.0)
+    apart = np.flatnonzero(difference > 1e-6)
+    strain = committed["rheology/strain"][apart[0]] if len(apart) else math.nan
+    return float(difference[0]), float(strain)
 
 
 def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> dict[str, Any]:
@@ -94,7 +104,8 @@ def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> d
     if len(strain) > 1:
         last = stress * (times[-1] - times[-2]) / (strain[-1] - strain[-2])
     done = json.loads((STORE / f"{point_id}.json").read_text())["done"]
-    diff, compared = _compare(series, point_id)
+    first, apart = _compare(series, point_id)
+    np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
     record = detector.record
     return {
         "point_id": point_id,
@@ -118,8 +129,8 @@ def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> d
         "Z_mu_last": float(series["rheology/Z_mu"][-1]),
         "n_3_last": float(series["loops/n_3"][-1]),
         "max_overlap_last": float(series["rheology/max_overlap"][-1]),
-        "rerun_eta_r_max_rel_diff": diff,
-        "rerun_samples_compared": compared,
+        "rerun_first_sample_rel_diff": first,
+        "rerun_apart_from_strain": apart,
         "message": summary.error or "",
     }
 
