@@ -160,6 +160,14 @@ def test_phi_j_per_stress(data):
     assert table[30.0]["jammed_phis"] == [0.79]
     assert printed(table[30.0]["predicted_eta_at_jammed"][0] / 1e3, "6.7")
     assert printed(table[100.0]["predicted_eta_at_jammed"][0] / 1e3, "4.1")
+    assert printed(table[100.0]["predicted_eta_at_jammed"][1] / 1e5, "1.1")
+    # distances below phi_J in errors: 9 (0.79 at 30), 5 (0.78 at 100), 1 (0.79 at 100)
+    distance = {
+        (phi, stress): (table[stress]["phi_j"] - phi) / table[stress]["phi_j_err"]
+        for phi, stress in ((0.79, 30.0), (0.78, 100.0), (0.79, 100.0))
+    }
+    assert printed(distance[0.79, 30.0], "9") and printed(distance[0.78, 100.0], "5")
+    assert printed(distance[0.79, 100.0], "1")
 
 
 def test_jamming_fraction_fit_recovers_a_known_divergence():
