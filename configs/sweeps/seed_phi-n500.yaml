@@ -24,6 +24,12 @@ grid:
 derived:
   models.linear_spring_contact.kn: "max(1e3, 100 * {control.stress})"
   models.linear_spring_contact.kt: "{models.linear_spring_contact.kn} / 2"
+  # This threshold is the test the committed store was run with, and part of the ids of
+  # its four 1e5 points: it stays, so that every stored id stays. It is superseded, not
+  # reused: the state-based test (run.jam_test: standstill, PHYSICS.md §8.7) re-judged the
+  # five stopped points (benchmarks/jam_rejudge.py, docs/figures/jam_rejudge-n500.csv), and
+  # new sweeps set it for every point, with a budget (run.budget_cpu_minutes) after which
+  # a point ends `undecided (creeping)`. Setting it here would re-id all 64 points.
   # The jam test: mean eta_r over 0.01 strain above 1e7 (the default) everywhere but at
   # phi = 0.79, sigma~ >= 30, where the states creep at eta_r 2e5-7e5 (1e7 would take
   # core-weeks to decide them) and count as jammed above 1e5. On every other point the
