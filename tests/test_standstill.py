@@ -226,3 +226,20 @@ def test_an_undecided_sweep_point_is_a_result_with_its_last_numbers(tmp_path):
     k = list(table["status"]).index("undecided (creeping)")
     assert table["steps"][k] == 20 and table["last_strain"][k] < 0.05
     assert table["last_eta_r"][k] > 1 and table["last_interval_eta_r"][k] > 1
+
+
+def test_the_n2000_sweeps_judge_every_point_with_the_standstill_test_and_a_budget():
+    from pathlib import Path
+
+    from workflows.sweep.points import expand
+    from workflows.sweep.spec import load_sweep
+
+    folder = Path(__file__).parents[1] / "configs" / "sweeps"
+    for name in ("seed_phi-n2000", "seed_mu-n2000"):
+        for point in expand(load_sweep(folder / f"{name}.yaml")):
+            run = point.scene.run
+            assert run.jam_test == "standstill" and run.budget_cpu_minutes == 1440.0
+            assert run.jam_window is None  # the derived window, the same rule everywhere
+            criterion = jam_criterion(point.scene)
+            kn = point.scene.models[2].kn
+            assert criterion.window == pytest.approx(2.5e5 / kn)  # 1000 / (4 delta_L kn)

@@ -12,6 +12,11 @@ set:
   particles.n: 2000
   run.strain: 40.0
   integrator.springs: implicit
+  # the jam test on the state at every point (PHYSICS.md §8.7), no per-point threshold;
+  # a point that neither flows nor stands still within a day of CPU ends
+  # `undecided (creeping)` with its last numbers (docs/reproduction.md, "Running the full seed")
+  run.jam_test: standstill
+  run.budget_cpu_minutes: 1440.0
   observers:
     - {type: rheology, every: 0.1}
     - {type: loops, every: 0.1, max_order: 8}
