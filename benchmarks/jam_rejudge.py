@@ -30,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from framework.checkpoint import read_checkpoint, restore
 from framework.config import parse_scene
-from framework.jamming import StandstillDetector
+from framework.jamming import RunBudget, StandstillDetector
 from workflows.build import build_simulation
 from workflows.sweep.points import expand
 from workflows.sweep.spec import load_sweep
@@ -50,7 +51,8 @@ JAMS = [
 COLUMNS = [
     "point_id", "old_status", "old_strain", "outcome", "strain_end", "jam_strain",
     "window", "still_span", "still_steps", "restarts_strain", "restarts_displacement",
-    "restarts_contacts", "steps", "cpu_s", "wall_s", "eta_r_window", "eta_r_last_interval",
+    "restarts_contacts", "steps", "budget_cpu_minutes", "extra_cpu_minutes", "cpu_s",
+    "wall_s", "eta_r_window", "eta_r_last_interval",
     "eta_r_last", "Z_mu_last", "n_3_last", "max_overlap_last", "rerun_first_sample_rel_diff",
     "rerun_apart_from_strain", "message",
 ]  # fmt: skip
@@ -83,12 +85,28 @@ def _compare(series: dict[str, np.ndarray], point_id: str) -> tuple[float, float
     return float(difference[0]), float(strain)
 
 
-def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> dict[str, Any]:
-    """Rerun one point with the standstill test; its result row."""
-    scene = _scene(sweep_name, point_id, cpu_minutes)
+def rejudge(
+    sweep_name: str,
+    point_id: str,
+    cpu_minutes: float,
+    work: Path,
+    previous: dict[str, str] | None = None,
+) -> dict[str, Any]:
+    """Rerun one point with the standstill test; its result row.
+
+    With ``previous`` (the point's row of an earlier, undecided run) the run continues
+    from that run's final checkpoint for another ``cpu_minutes``, and the row sums
+    both runs' CPU and wall time (the scene keeps the first run's budget, which is part
+    of the checkpoint's scene hash; the new budget replaces it after the restore).
+    """
+    first_budget = float(previous["budget_cpu_minutes"]) if previous else cpu_minutes
+    scene = _scene(sweep_name, point_id, first_budget)
     folder = work / point_id
     folder.mkdir(parents=True, exist_ok=True)
     sim = build_simulation(scene, folder)
+    if previous is not None:
+        restore(sim, read_checkpoint(folder))
+        sim.budget = RunBudget(cpu_seconds=60.0 * cpu_minutes)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     summary = sim.run(until_strain=scene.run.strain)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
@@ -104,9 +122,19 @@ def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> d
     if len(strain) > 1:
         last = stress * (times[-1] - times[-2]) / (strain[-1] - strain[-2])
     done = json.loads((STORE / f"{point_id}.json").read_text())["done"]
-    first, apart = _compare(series, point_id)
-    np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
+    if previous is None:
+        first, apart = _compare(series, point_id)
+        np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
+    else:  # the samples of the continuation only
+        first = float(previous["rerun_first_sample_rel_diff"] or "nan")
+        apart = float(previous["rerun_apart_from_strain"] or "nan")
+        np.savez_compressed(folder / "series-continued.npz", **series)  # type: ignore[arg-type]
+        cpu += float(previous["cpu_s"])
+        wall += float(previous["wall_s"])
     record = detector.record
+    longest, longest_steps = record.longest, record.longest_steps
+    if previous is not None and float(previous["still_span"]) > longest:
+        longest, longest_steps = float(previous["still_span"]), int(previous["still_steps"])
     return {
         "point_id": point_id,
         "old_status": "jammed" if done.get("jammed") else "completed",
@@ -115,12 +143,14 @@ def rejudge(sweep_name: str, point_id: str, cpu_minutes: float, work: Path) -> d
         "strain_end": sim.state.strain,
         "jam_strain": still_strain if summary.status == "jammed" else math.nan,
         "window": detector.window,
-        "still_span": record.longest,
-        "still_steps": record.longest_steps,
+        "still_span": longest,
+        "still_steps": longest_steps,
         "restarts_strain": record.restarts["strain"],
         "restarts_displacement": record.restarts["displacement"],
         "restarts_contacts": record.restarts["contacts"],
         "steps": sim.state.step,
+        "budget_cpu_minutes": first_budget,
+        "extra_cpu_minutes": cpu_minutes if previous is not None else 0.0,
         "cpu_s": cpu,
         "wall_s": wall,
         "eta_r_window": window_eta,
@@ -141,12 +171,34 @@ def main() -> None:
     parser.add_argument("--points", nargs="*", help="point ids (default: the five jams)")
     parser.add_argument("--out", default=str(ROOT / "docs" / "figures" / "jam_rejudge-n500.csv"))
     parser.add_argument("--work", default=str(ROOT / "runs" / "jam_rejudge"))
+    parser.add_argument(
+        "--continue",
+        dest="extend",
+        action="store_true",
+        help="continue each undecided point of the CSV from its checkpoint for --cpu-minutes",
+    )
     args = parser.parse_args()
     out = Path(args.out)
-    done = set()
+    rows: dict[str, dict[str, str]] = {}
     if out.exists():
         with out.open() as handle:
-            done = {row["point_id"] for row in csv.DictReader(handle)}
+            rows = {row["point_id"]: row for row in csv.DictReader(handle)}
+    if args.extend:
+        for sweep_name, point_id in JAMS:
+            row = rows.get(point_id)
+            if row is None or not row["outcome"].startswith("undecided"):
+                continue
+            if args.points and point_id not in args.points:
+                continue
+            print(f"{point_id}: continued, {args.cpu_minutes} more CPU minutes", flush=True)
+            rows[point_id] = rejudge(sweep_name, point_id, args.cpu_minutes, Path(args.work), row)
+            with out.open("w", newline="") as handle:
+                writer = csv.DictWriter(handle, COLUMNS)
+                writer.writeheader()
+                writer.writerows(rows.values())
+            print("  " + "  ".join(f"{k}={rows[point_id][k]}" for k in COLUMNS), flush=True)
+        return
+    done = set(rows)
     for sweep_name, point_id in JAMS:
         if (args.points and point_id not in args.points) or point_id in done:
             continue
