@@ -210,3 +210,29 @@ def test_the_four_threshold_jams_stop_close_to_the_flowing_viscosities(records):
     assert 1.55 < min(v for v, _ in last.values()) / largest
     assert max(v for v, _ in last.values()) / largest < 3.1
     assert max(s for _, s in last.values()) < 0.63  # inside the discarded transient of 2
+
+
+def test_the_rejudged_jams_are_what_the_report_says():
+    """docs/figures/jam_rejudge-n500.csv: one jam by the state, the others undecided (creeping).
+
+    The jammed row must have stood still for a whole window (strain within 1e-5); an
+    undecided row must have spent its budget while its strain moved by more than 1e-5 per
+    window at the mean viscosity of its last sample interval (it crept, it did not stand).
+    """
+    import csv
+
+    path = ROOT / "docs" / "figures" / "jam_rejudge-n500.csv"
+    rows = {r["point_id"].rsplit("-", 1)[0]: r for r in csv.DictReader(path.open())}
+    assert len(rows) == 5
+    jammed = rows.pop("mu10_stress30")
+    assert jammed["outcome"] == "jammed"
+    assert printed(float(jammed["jam_strain"]), "0.409")
+    assert float(jammed["still_span"]) >= float(jammed["window"]) == pytest.approx(250 / 3)
+    assert abs(float(jammed["strain_end"]) - float(jammed["jam_strain"])) < 1e-5
+    for name, row in rows.items():
+        assert row["outcome"] == "undecided (creeping)", name
+        budget = float(row["budget_cpu_minutes"]) + float(row["extra_cpu_minutes"])
+        assert budget <= 25.0 and float(row["cpu_s"]) >= 60 * budget - 1.0
+        assert float(row["still_span"]) < float(row["window"])
+        stress = 100.0 if "stress100" in name else 30.0
+        assert stress * float(row["window"]) / float(row["eta_r_last_interval"]) > 1e-5
