@@ -15,7 +15,9 @@ CSV as soon as the point ends, so a killed session keeps the points it finished.
 Run (one core, one point at a time)::
 
     export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-    python -m benchmarks.jam_rejudge --cpu-minutes 12
+    python -m benchmarks.jam_rejudge --cpu-minutes 9      # the committed rows: 12 for the
+                                                          # first point, 9 for the others
+    python -m benchmarks.jam_rejudge --continue --cpu-minutes 10 --points ID [ID ...]
 """
 
 from __future__ import annotations
@@ -167,7 +169,7 @@ def rejudge(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cpu-minutes", type=float, default=14.0, help="CPU budget per point")
+    parser.add_argument("--cpu-minutes", type=float, default=9.0, help="CPU budget per point")
     parser.add_argument("--points", nargs="*", help="point ids (default: the five jams)")
     parser.add_argument("--out", default=str(ROOT / "docs" / "figures" / "jam_rejudge-n500.csv"))
     parser.add_argument("--work", default=str(ROOT / "runs" / "jam_rejudge"))
