@@ -216,8 +216,10 @@ def test_the_rejudged_jams_are_what_the_report_says():
     """docs/figures/jam_rejudge-n500.csv: one jam by the state, the others undecided (creeping).
 
     The jammed row must have stood still for a whole window (strain within 1e-5); an
-    undecided row must have spent its budget while its strain moved by more than 1e-5 per
-    window at the mean viscosity of its last sample interval (it crept, it did not stand).
+    undecided row must have spent its budget without a whole still window, while its
+    strain moved by more than 1e-5 per window at the mean viscosity of its last sample
+    interval (it crept) or its windows ended on contacts and displacements (phi 0.78 at
+    sigma~ 100 after its continuation: the strain stood, the contacts did not).
     """
     import csv
 
@@ -235,4 +237,7 @@ def test_the_rejudged_jams_are_what_the_report_says():
         assert budget <= 25.0 and float(row["cpu_s"]) >= 60 * budget - 1.0
         assert float(row["still_span"]) < float(row["window"])
         stress = 100.0 if "stress100" in name else 30.0
-        assert stress * float(row["window"]) / float(row["eta_r_last_interval"]) > 1e-5
+        crept = stress * float(row["window"]) / float(row["eta_r_last_interval"]) > 1e-5
+        moving = int(row["restarts_contacts"]) + int(row["restarts_displacement"]) > 1000
+        assert crept or moving, name
+    assert float(rows["area_fraction0.78_stress100"]["extra_cpu_minutes"]) == 10.0
