@@ -171,11 +171,51 @@ class DamagedCheckpoint(ConfigError):
     """A checkpoint file that cannot be read or fails its checksum."""
 
 
+#: how a file of another kind begins: its first bytes -> what it is
+_OTHER_KINDS = {b"\x93NUMPY": "a single numpy array (.npy)", b"\x89HDF": "an HDF5 file"}
+
+
+def _not_a_checkpoint(path: Path) -> str | None:
+    """Why ``path`` is no checkpoint at all (its first bytes are not a zip archive's), or None."""
+    try:
+        with open(path, "rb") as handle:
+            start = handle.read(512)
+    except OSError:
+        return None  # reported by the reader below with its cause
+    if start.startswith(b"PK"):
+        return None
+    if not start:
+        found = "an empty file"
+    else:
+        found = next((kind for magic, kind in _OTHER_KINDS.items() if start.startswith(magic)), "")
+        if not found:
+            try:
+                start.decode("utf-8")
+                found = "a text file"
+            except UnicodeDecodeError:
+                found = "a file of another kind"
+    return (
+        f"not a loopdem checkpoint ({path}): expected the .npz archive (a zip file) that "
+        f"loopdem writes as checkpoint.npz, found {found}"
+    )
+
+
 def _read_file(path: Path) -> Checkpoint:
     """Read and verify one checkpoint file; raise :class:`DamagedCheckpoint` naming the damage."""
+    other = _not_a_checkpoint(path)
+    if other is not None:
+        raise DamagedCheckpoint(other)
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
+    except _DAMAGE as error:
+        raise DamagedCheckpoint(f"{path}: unreadable ({type(error).__name__}: {error})") from None
+    if "header" not in arrays:
+        raise DamagedCheckpoint(
+            f"not a loopdem checkpoint ({path}): a .npz archive without the header entry "
+            "every loopdem checkpoint holds"
+        )
+    try:
         header = json.loads(str(arrays["header"]))
     except _DAMAGE as error:
         raise DamagedCheckpoint(f"{path}: unreadable ({type(error).__name__}: {error})") from None

@@ -335,3 +335,33 @@ def test_checksum_covers_every_entry():
     ):
         other = {"header": arrays["header"], **changed}
         assert checksum(other) != reference, changed
+
+
+@pytest.mark.parametrize(
+    "content, found",
+    [
+        (bytes(range(256)) * 4, "a file of another kind"),
+        (b"step,strain\n1,0.1\n", "a text file"),
+        (b"", "an empty file"),
+        ("npy", "a single numpy array"),
+        ("npz", "without the header entry"),
+    ],
+)
+def test_a_file_that_is_no_checkpoint_is_named_with_what_was_expected(tmp_path, content, found):
+    # a user points loopdem at the wrong file: the message names it and what a checkpoint
+    # is, never numpy's hint about unpickling (allow_pickle) or a bare KeyError
+    path = tmp_path / "checkpoint.npz"
+    if content == "npy":
+        with open(path, "wb") as handle:
+            np.save(handle, np.arange(3))
+    elif content == "npz":
+        with open(path, "wb") as handle:
+            np.savez(handle, positions=np.arange(3.0))
+    else:
+        path.write_bytes(content)
+    with pytest.raises(ConfigError) as error:
+        read_checkpoint(path)
+    message = str(error.value)
+    assert f"not a loopdem checkpoint ({path})" in message
+    assert found in message
+    assert "pickle" not in message and "KeyError" not in message
