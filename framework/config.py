@@ -391,7 +391,42 @@ class SceneConfig(_Strict):
         return self
 
 
-def format_validation_errors(error: ValidationError, source: str, what: str = "scene") -> str:
+def key_path(loc: tuple[int | str, ...], data: Any) -> str:
+    """The dotted key of a pydantic error location in ``data``, without the union tags.
+
+    Pydantic puts the ``type`` of a tagged-union entry into the location
+    (``control.stress.stress`` for the ``stress`` of ``control: {type: stress}``);
+    walking the data drops it, so the path is the one the user wrote and ``--set``
+    takes.
+
+    Examples
+    --------
+    >>> key_path(("control", "stress", "stress"), {"control": {"type": "stress", "stress": -1}})
+    'control.stress'
+    >>> key_path(("models", 0, "lubrication", "mode"), {"models": [{"type": "lubrication"}]})
+    'models.0.mode'
+    """
+    parts: list[str] = []
+    node = data
+    tag_seen = False  # the tag of ``node`` dropped already
+    for part in loc:
+        if isinstance(node, dict) and not tag_seen and node.get("type") == part:
+            tag_seen = True
+            continue
+        parts.append(str(part))
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        else:
+            node = None
+        tag_seen = False
+    return ".".join(parts)
+
+
+def format_validation_errors(
+    error: ValidationError, source: str, what: str = "scene", data: Any = None
+) -> str:
     """A pydantic validation error in one line: the source, then each dotted key and problem.
 
     Parameters
@@ -402,10 +437,13 @@ def format_validation_errors(error: ValidationError, source: str, what: str = "s
         The file (or label) validated, first in the line.
     what : str
         What kind of file it is (``"scene"``, ``"sweep"``).
+    data : Any, optional
+        The data validated: the union tags pydantic puts into error locations are
+        dropped from the keys (:func:`key_path`).
     """
     items = []
     for item in error.errors():
-        location = ".".join(str(p) for p in item["loc"]) or "(top level)"
+        location = key_path(tuple(item["loc"]), data) or "(top level)"
         value = item.get("input")
         shown = ""
         if not isinstance(value, dict | list):
@@ -428,7 +466,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneConfig:
     try:
         return SceneConfig.model_validate(data)
     except ValidationError as error:
-        raise ConfigError(format_validation_errors(error, source)) from None
+        raise ConfigError(format_validation_errors(error, source, data=data)) from None
 
 
 def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> SceneConfig:

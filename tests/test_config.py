@@ -99,6 +99,25 @@ def test_bad_scene_names_the_problem(scene, words):
         assert word in message, f"{word!r} not in:\n{message}"
 
 
+@pytest.mark.parametrize(
+    "scene, path",
+    [
+        (edited("control.stress", -1.0), "control.stress"),
+        (edited("models.1.kn", -3.0), "models.1.kn"),
+        (edited("models.1.friction.mu", -1.0), "models.1.friction.mu"),
+        (edited("observers.0.every", 0.0), "observers.0.every"),
+    ],
+)
+def test_the_key_path_of_a_tagged_entry_is_given_once(scene, path):
+    # pydantic puts the ``type`` of a tagged-union entry into its error locations
+    # (control.stress.stress, models.2.linear_spring_contact.kn): the message gives the
+    # key the user wrote, which is also the one ``--set`` takes
+    with pytest.raises(ConfigError) as error:
+        parse_scene(scene, "bad.yaml")
+    message = str(error.value)
+    assert message.startswith(f"bad.yaml: {path}: "), message
+
+
 def test_malformed_yaml_and_missing_file(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("particles: [unclosed\n")

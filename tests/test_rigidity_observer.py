@@ -87,7 +87,7 @@ def test_mcap_carries_the_statistics_and_labels_of_the_last_rigidity_observer(ri
 
 def test_rigidity_observer_options_are_validated():
     bad = {**SCENE, "observers": [{"type": "rigidity", "model": "springs"}]}
-    with pytest.raises(ConfigError, match="observers.0.rigidity.model"):
+    with pytest.raises(ConfigError, match=r"observers\.0\.model: "):
         parse_scene(bad)
     bad = {**SCENE, "observers": [{"type": "rigidity", "min_size": 1}]}
     with pytest.raises(ConfigError, match="min_size"):

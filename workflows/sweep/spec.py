@@ -214,7 +214,7 @@ def parse_sweep(data: Any, source: str = "sweep", folder: str | Path | None = No
     try:
         sweep = SweepConfig.model_validate(data)
     except ValidationError as error:
-        raise ConfigError(format_validation_errors(error, source, "sweep")) from None
+        raise ConfigError(format_validation_errors(error, source, "sweep", data)) from None
     for key in ("base", "store"):
         value = getattr(sweep, key)
         if value is not None and folder is not None and not value.is_absolute():
