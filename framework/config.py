@@ -20,7 +20,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from framework.dotted_keys import set_key
+from framework.dotted_keys import index_path, set_key
 from framework.errors import ConfigError
 from framework.safe_yaml import read_yaml_file, reject_non_finite
 
@@ -424,8 +424,24 @@ def key_path(loc: tuple[int | str, ...], data: Any) -> str:
     return ".".join(parts)
 
 
+def _origin(location: str, overrides: dict[str, str], source: str) -> tuple[str | None, str]:
+    """Who set the key at ``location``: an override's label (with the key left to say), or None."""
+    for path, label in overrides.items():
+        if location == path:
+            return label, ""
+        if location.startswith(path + "."):
+            return label, location
+        if location and path.startswith(location + "."):
+            return f"{source} with {label}", location
+    return None, location
+
+
 def format_validation_errors(
-    error: ValidationError, source: str, what: str = "scene", data: Any = None
+    error: ValidationError,
+    source: str,
+    what: str = "scene",
+    data: Any = None,
+    overrides: dict[str, str] | None = None,
 ) -> str:
     """A pydantic validation error in one line: the source, then each dotted key and problem.
 
@@ -440,24 +456,40 @@ def format_validation_errors(
     data : Any, optional
         The data validated: the union tags pydantic puts into error locations are
         dropped from the keys (:func:`key_path`).
+    overrides : dict[str, str], optional
+        Keys set on the command line (list entries by index) -> how the user gave
+        them (``"--set control.stress"``): a problem at, below or above such a key is
+        blamed on that, not on ``source``.
     """
     items = []
+    origins = []
     for item in error.errors():
-        location = key_path(tuple(item["loc"]), data) or "(top level)"
+        origin, location = _origin(key_path(tuple(item["loc"]), data), overrides or {}, source)
+        origins.append(origin)
         value = item.get("input")
         shown = ""
         if not isinstance(value, dict | list):
             text = repr(value)
             shown = f" (got {text if len(text) <= 60 else text[:57] + '...'})"
         message = item["msg"].removeprefix("Value error, ")  # a validator's own sentence
-        items.append(f"{location}: {message}{shown}")
+        if origin is None:
+            location = location or "(top level)"
+        items.append(f"{location}: {message}{shown}" if location else f"{message}{shown}")
     if len(items) == 1:
-        return f"{source}: {items[0]}"
-    return f"{source}: {len(items)} problems in the {what}: " + "; ".join(items)
+        return f"{origins[0] or source}: {items[0]}"
+    return f"{source}: {len(items)} problems in the {what}: " + "; ".join(
+        f"{origin}: {text}" if origin else text for origin, text in zip(origins, items, strict=True)
+    )
 
 
-def parse_scene(data: Any, source: str = "scene") -> SceneConfig:
-    """Validate a scene given as a mapping; raise :class:`ConfigError` naming each problem."""
+def parse_scene(
+    data: Any, source: str = "scene", overrides: dict[str, str] | None = None
+) -> SceneConfig:
+    """Validate a scene given as a mapping; raise :class:`ConfigError` naming each problem.
+
+    ``overrides`` (dotted key with list entries by index -> label) names the keys
+    set on the command line, blamed for their own problems.
+    """
     if data is None:
         raise ConfigError(f"{source}: the scene is empty")
     if not isinstance(data, dict):
@@ -466,10 +498,16 @@ def parse_scene(data: Any, source: str = "scene") -> SceneConfig:
     try:
         return SceneConfig.model_validate(data)
     except ValidationError as error:
-        raise ConfigError(format_validation_errors(error, source, data=data)) from None
+        raise ConfigError(
+            format_validation_errors(error, source, data=data, overrides=overrides)
+        ) from None
 
 
-def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> SceneConfig:
+def load_scene(
+    path: str | Path,
+    overrides: dict[str, Any] | None = None,
+    labels: dict[str, str] | None = None,
+) -> SceneConfig:
     """Read and validate a YAML scene file (:func:`framework.safe_yaml.read_yaml_file`).
 
     Parameters
@@ -481,21 +519,28 @@ def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> Sce
         list entries by index or type), e.g. ``{"run.strain": 2.0,
         "models.linear_spring_contact.kn": 3000}``. A relative ``particles.file`` is
         resolved against the scene's folder.
+    labels : dict, optional
+        How the user gave each override (``{"run.strain": "--strain"}``); by default
+        ``--set KEY``. A problem with an override's value names it, not the file.
     """
     path = Path(path)
     data = read_yaml_file(path, "scene")
+    blamed: dict[str, str] = {}
     if isinstance(data, dict):
         for key, value in (overrides or {}).items():
+            label = (labels or {}).get(key, f"--set {key}")
+            reject_non_finite({key: value}, label)
             try:
                 set_key(data, key, value)
             except ConfigError as error:
                 raise ConfigError(f"{path}: override {error}") from None
+            blamed[index_path(data, key)] = label
         particles = data.get("particles")
         if isinstance(particles, dict) and particles.get("file"):
             file = Path(str(particles["file"]))
             if not file.is_absolute():
                 particles["file"] = str(path.parent / file)
-    return parse_scene(data, str(path))
+    return parse_scene(data, str(path), blamed)
 
 
 def dump_scene(scene: SceneConfig) -> str:

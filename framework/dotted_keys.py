@@ -144,3 +144,44 @@ def set_key(data: Any, key: str, value: Any) -> None:
         raise ConfigError(
             f"key {key!r}: {where} is a value ({_describe(node)}), not a mapping with {last!r}"
         )
+
+
+def index_path(data: Any, key: str) -> str:
+    """A dotted key with its list entries named by index, as validation errors name them.
+
+    Parameters
+    ----------
+    data : dict
+        Scene mapping holding the key.
+    key : str
+        Dotted key; list entries by index or ``type``.
+
+    Returns
+    -------
+    str
+        The same key with every list entry by its index; ``key`` unchanged where
+        it does not resolve.
+
+    Examples
+    --------
+    >>> index_path({"models": [{"type": "stokes_drag"}, {"type": "c", "kn": 5}]}, "models.c.kn")
+    'models.1.kn'
+    """
+    parts: list[str] = []
+    node = data
+    for part in key.split("."):
+        if isinstance(node, list) and not part.isdigit():
+            found = [k for k, x in enumerate(node) if isinstance(x, dict) and x.get("type") == part]
+            if len(found) != 1:
+                return key
+            parts.append(str(found[0]))
+            node = node[found[0]]
+            continue
+        parts.append(part)
+        if isinstance(node, list) and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            node = node.get(part)
+        else:
+            node = None
+    return ".".join(parts)

@@ -98,6 +98,28 @@ def test_set_takes_the_keys_of_sweep_files(tmp_path, capsys):
         assert not out.exists()
 
 
+def test_a_bad_set_value_is_blamed_on_the_set_not_the_scene_file(tmp_path, capsys):
+    # the scene file is fine: the message names the command-line override that is not
+    scene = write_scene(tmp_path)
+    for arguments, words in [
+        (["--set", "control.stress=-1"], "loopdem: error: --set control.stress: Input should be"),
+        (["--set", "models.linear_spring_contact.kn=-1"],
+         "loopdem: error: --set models.linear_spring_contact.kn: Input should be"),
+        (["--set", "control={type: stress, stress: -2}"],
+         "loopdem: error: --set control: control.stress: Input should be"),
+        (["--set", "control.bogus=1"], "loopdem: error: --set control.bogus: Extra inputs"),
+        (["--set", "control.stress=.inf"],
+         "loopdem: error: --set control.stress: control.stress: inf"),
+        (["--strain", "-1"], "loopdem: error: --strain: Input should be greater than 0"),
+    ]:  # fmt: skip
+        out = tmp_path / "never"
+        assert main(["run", str(scene), *arguments, "--out", str(out)]) == 2
+        line = one_line(capsys.readouterr().err)
+        assert line.startswith(words), (arguments, line)
+        assert str(scene) not in line, line
+        assert not out.exists()
+
+
 def test_validate_imports_observers_reads_files_and_refuses_non_finite(tmp_path, capsys):
     cases = [
         ({"observers": [{"type": "custom", "path": "no_such_package.watch:Watch"}]},

@@ -76,7 +76,9 @@ def command_run(args: argparse.Namespace) -> int:
         return resume_run(Path(args.resume), not args.no_progress, walltime, args.force)
     if not args.scene:
         raise ConfigError("loopdem run needs a scene file (or --resume DIR)")
-    scene = load_scene(args.scene, _overrides(args.set or [], args.strain))
+    scene = load_scene(
+        args.scene, _overrides(args.set or [], args.strain), {"run.strain": "--strain"}
+    )
     if args.live:
         scene = _streaming(scene)
     out = Path(args.out) if args.out else Path("runs") / scene.name
