@@ -150,8 +150,40 @@ def _children(node: Node) -> list[Node]:
     return []
 
 
-def _one_line(error: yaml.YAMLError, source: str) -> str:
-    """A YAML error as ``source: line L, column C: problem``."""
+#: PyYAML's words for the common slips (a substring of its problem) -> what is wrong
+#: and the fix, in a user's words
+_PLAIN_PROBLEMS = (
+    (
+        "'\\t'",
+        "a tab character; YAML indents with spaces only: replace the tab with spaces",
+    ),
+    (
+        "found a tab character",
+        "a tab character; YAML indents with spaces only: replace the tab with spaces",
+    ),
+    (
+        "mapping values are not allowed here",
+        "a 'key: value' where no key can start: indent this line like the keys above it "
+        "at its level (or quote a value that holds ': ')",
+    ),
+    (
+        "expected <block end>",
+        "the indentation does not match the lines above: indent this line like the other "
+        "entries at its level (spaces only)",
+    ),
+)
+
+
+def _plain_problem(problem: str) -> str | None:
+    """PyYAML's problem for a tab or a misindented line in plain words with the fix, or None."""
+    for words, plain in _PLAIN_PROBLEMS:
+        if words in problem:
+            return plain
+    return None
+
+
+def _one_line(error: yaml.YAMLError, source: str, text: str | None = None) -> str:
+    """A YAML error as ``source: line L, column C: problem``; the line is quoted when known."""
     if isinstance(error, yaml.reader.ReaderError):
         return (
             f"{source}: character {error.position}: #x{error.character:04x} is not allowed in "
@@ -162,7 +194,20 @@ def _one_line(error: yaml.YAMLError, source: str) -> str:
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
         context = f"{error.context}: " if error.context and error.problem else ""
         problem = error.problem or error.context or "not valid YAML"
-        return f"{source}: {where}not valid YAML: {context}{problem}"
+        plain = _plain_problem(f"{context}{problem}")
+        if plain is None:
+            return f"{source}: {where}not valid YAML: {context}{problem}"
+        lines = (text or "").splitlines()
+        quoted = ""
+        if mark is not None and mark.line < len(lines):
+            line = lines[mark.line]
+            shown = line.lstrip(" ")
+            indent = len(line) - len(shown)
+            shown = shown if len(shown) <= 60 else shown[:57] + "..."
+            # the indentation in words: one-line error printing may squeeze spaces
+            spaces = "space" if indent == 1 else "spaces"
+            quoted = f" (the line reads {shown!r}, indented by {indent} {spaces})"
+        return f"{source}: {where}not valid YAML: {plain}{quoted}"
     return f"{source}: not valid YAML: {' '.join(str(error).split())}"
 
 
@@ -198,7 +243,7 @@ def parse_yaml_text(text: str, source: str) -> Any:
     try:
         loader = _BoundedLoader(text)
     except yaml.YAMLError as error:
-        raise ConfigError(_one_line(error, source)) from None
+        raise ConfigError(_one_line(error, source, text)) from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -206,7 +251,7 @@ def parse_yaml_text(text: str, source: str) -> Any:
         _check_expansion(node)
         return loader.construct_document(node)
     except yaml.YAMLError as error:
-        raise ConfigError(_one_line(error, source)) from None
+        raise ConfigError(_one_line(error, source, text)) from None
     except RecursionError:  # pragma: no cover - MAX_DEPTH keeps the recursion shallow
         raise ConfigError(f"{source}: not valid YAML: nested too deeply") from None
     finally:

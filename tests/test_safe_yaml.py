@@ -131,3 +131,29 @@ def test_one_loader_for_scenes_and_sweeps(tmp_path):
 
     with pytest.raises(ConfigError, match="base.yaml: not UTF-8"):
         expand(load_sweep(sweep))
+
+
+@pytest.mark.parametrize(
+    "text, where, words",
+    [
+        ("name: x\ncontrol:\n\ttype: stress\n", "line 3, column 1",
+         ["a tab character", "replace the tab with spaces", r"'\ttype: stress'"]),
+        ("name: x\ncontrol:\n  type: stress\n   stress: 5\n", "line 4, column 10",
+         ["indent this line like the keys above it", "'stress: 5', indented by 3 spaces"]),
+        ("name: x\ncontrol:\n  type: stress\n stress: 5\n", "line 4, column 2",
+         ["indentation does not match", "'stress: 5', indented by 1 space)"]),
+        ("models:\n  - type: a\n   kn: 3\n", "line 3, column 4",
+         ["indentation does not match", "'kn: 3', indented by 3 spaces"]),
+    ],
+)  # fmt: skip
+def test_tabs_and_misindented_lines_are_explained_with_the_fix(text, where, words):
+    # a user's two common slips: the line and column, what is wrong and the fix, in
+    # words, not PyYAML's (token, <block end>, <block mapping start>)
+    with pytest.raises(ConfigError) as error:
+        parse_yaml_text(text, "s.yaml")
+    message = str(error.value)
+    assert message.startswith(f"s.yaml: {where}: not valid YAML: "), message
+    for word in words:
+        assert word in message, f"{word!r} not in {message}"
+    for jargon in ("token", "<block", "while scanning", "while parsing"):
+        assert jargon not in message, message
