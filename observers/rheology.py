@@ -21,8 +21,10 @@ class Rheology(Recorder):
     parts, stresses in sigma0, N1, N2, pressures, Z, Z_mu, max overlap, dt,
     ...). With an output folder every sample is appended to ``rheology.csv``
     there and flushed, so a killed run keeps its rows; counts (``step``,
-    ``n_contacts``, ...) are written as integers, other values with the
-    digits that read back to the same double. A resumed run rewrites the file
+    ``n_contacts``, ...) are written as integers, the strain with 12 significant
+    digits (0.15, not 0.15000000000000002: the exact value stays in the records,
+    the run log and the checkpoint), other values with the digits that read back
+    to the same double; lines end with a line feed (no CR). A resumed run rewrites the file
     from the rows its checkpoint holds, then appends.
 
     Parameters
@@ -62,7 +64,7 @@ class Rheology(Recorder):
             self._rewrite()  # the first row, or a key not in the header yet
         else:
             assert self._file is not None
-            csv.writer(self._file).writerow(self._row(record))
+            csv.writer(self._file, lineterminator="\n").writerow(self._row(record))
             self._file.flush()
 
     def _row(self, record: dict[str, float]) -> list[str]:
@@ -70,7 +72,14 @@ class Rheology(Recorder):
         for key in self._columns:
             value = record.get(key, np.nan)
             integral = key in COUNT_SCALARS and np.isfinite(value) and value == int(value)
-            cells.append(str(int(value)) if integral else repr(float(value)))
+            if integral:
+                cells.append(str(int(value)))
+            elif key == "strain":
+                # the sample grid's strains as written (0.15, not 0.15000000000000002);
+                # the exact value stays in the records, the run log and the checkpoints
+                cells.append(f"{float(value):.12g}")
+            else:
+                cells.append(repr(float(value)))
         return cells
 
     def _rewrite(self) -> None:
@@ -80,7 +89,7 @@ class Rheology(Recorder):
         self._columns = list(self.columns())
         self.csv_path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.csv_path, "w", newline="")  # closed in on_end
-        writer = csv.writer(self._file)
+        writer = csv.writer(self._file, lineterminator="\n")  # not the csv module's CRLF
         writer.writerow(self._columns)
         writer.writerows(self._row(r) for r in self.records)
         self._file.flush()

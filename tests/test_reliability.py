@@ -303,3 +303,25 @@ def test_ctrl_c_stops_the_packing_build(tmp_path):
         process.kill()
     assert process.returncode == 130 and "loopdem: interrupted" in stderr
     assert elapsed < 15.0  # generous for a loaded machine; the build takes over 30 s
+
+
+def test_rheology_csv_has_lf_lines_and_the_sample_strains_as_written(tmp_path):
+    # the csv module ends rows with CRLF by default, and 3 * 0.05 prints as
+    # 0.15000000000000002: the file has "\n" line ends and the strain column reads 0.15;
+    # the records (what the run log and checkpoints hold) keep the exact doubles
+    from types import SimpleNamespace
+
+    from observers.rheology import Rheology
+
+    rheology = Rheology(every=0.05)
+    rheology.on_start(SimpleNamespace(output_dir=tmp_path))
+    strains = [k * 0.05 for k in range(1, 4)]
+    assert repr(strains[-1]) == "0.15000000000000002"
+    for k, strain in enumerate(strains):
+        scalars = {"step": 10 * k, "strain": strain, "eta_r": 0.1}
+        rheology.on_sample(SimpleNamespace(scalars=scalars))
+    rheology._close()
+    data = (tmp_path / "rheology.csv").read_bytes()
+    assert b"\r" not in data
+    assert data.decode().splitlines()[1:] == ["0,0.05,0.1", "10,0.1,0.1", "20,0.15,0.1"]
+    assert rheology.records[-1]["strain"] == strains[-1]  # the exact value kept
