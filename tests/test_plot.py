@@ -16,7 +16,7 @@ from framework.statistics import running_viscosity
 from observers.log_reader import read_run
 from workflows.build import build_simulation
 from workflows.cli import main
-from workflows.plot import load_series, plot
+from workflows.plot import draw_run, load_series, plot
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -57,6 +57,31 @@ def test_plot_of_a_finished_run_and_the_steady_viscosity_the_cli_prints(logged, 
         main(["plot", str(out / "run.mcap"), "-o", str(out / "x.png"), "--transient", "0.02"]) == 0
     )
     assert (out / "x.png").read_bytes()[:8] == PNG
+
+
+def test_the_legends_of_the_time_series_sit_outside_the_data(logged):
+    """Every legend lies above its axes (none over a curve) and inside the figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out, scene = logged
+    if not (out / "run.mcap").exists():
+        assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 0
+    fig = draw_run(load_series(out))
+    try:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        legends = [(ax, ax.get_legend()) for ax in fig.axes if ax.get_legend() is not None]
+        assert len(legends) == 4  # eta_r, contacts, loops, overlap
+        figure_box = fig.bbox
+        for ax, legend in legends:
+            box, frame = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+            assert box.y0 >= frame.y1 - 1.0, ax.get_ylabel()  # above the axes' top edge
+            assert box.y1 <= figure_box.y1 and box.x0 >= figure_box.x0, ax.get_ylabel()
+    finally:
+        plt.close(fig)
 
 
 def test_plot_of_a_killed_run_reads_what_was_flushed(logged, tmp_path):

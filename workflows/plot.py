@@ -25,6 +25,7 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -198,6 +199,88 @@ def _title(series: RunSeries) -> str:
     return ", ".join(parts)
 
 
+def _legend_above(axis: Any, columns: int = 3) -> None:
+    """The axis' legend above its top edge, outside the data."""
+    axis.legend(
+        fontsize=7, frameon=False, loc="lower left", bbox_to_anchor=(0.0, 1.0),
+        ncol=columns, borderaxespad=0.2,
+    )  # fmt: skip
+
+
+def draw_run(series: RunSeries) -> Any:
+    """The figure of :func:`plot_run` (a matplotlib Figure; the caller closes it)."""
+    import matplotlib.pyplot as plt
+
+    scalars, loops = series.scalars, series.loops
+    strain = scalars["strain"]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 10), sharex=True)
+    eta_axis, z_axis, loop_axis, overlap_axis, dt_axis, rate_axis = axes.ravel()
+    transient = series.transient
+    stress = series.imposed_stress
+
+    eta_axis.plot(strain, scalars["eta_r"], lw=0.7, color="0.6", label="eta_r (instantaneous)")
+    running = running_viscosity(strain, scalars["time"], scalars["eta_r"], stress)
+    label = "sigma~ / <gd~>_t (running)" if stress is not None else "running strain average"
+    eta_axis.plot(strain, running, lw=1.8, color="C0", label=label)
+    if transient is not None and strain[-1] > transient:
+        steady = running_viscosity(strain, scalars["time"], scalars["eta_r"], stress, transient)
+        eta_axis.hlines(
+            steady[-1],
+            transient,
+            strain[-1],
+            colors="C3",
+            linestyles="--",
+            label=f"steady after the transient: {steady[-1]:.4g}",
+        )
+    eta_axis.set_ylabel("eta_r [eta0]")
+    _legend_above(eta_axis)
+
+    for key, colour in (("Z", "C0"), ("Z_mu", "C3")):
+        if key in scalars:
+            z_axis.plot(strain, scalars[key], lw=1.0, color=colour, label=key)
+    z_axis.set_ylabel("contacts per particle")
+    _legend_above(z_axis)
+
+    orders = [key for key in loops if key.startswith("n_")]
+    cmap = plt.get_cmap("viridis")
+    for k, key in enumerate(orders):
+        shade = cmap(k / max(len(orders) - 1, 1))
+        loop_axis.plot(loops["strain"], loops[key], lw=1.0, color=shade, label=key)
+    if orders:
+        _legend_above(loop_axis, columns=6)
+    else:
+        loop_axis.text(0.5, 0.5, "no loops in this log", ha="center", transform=loop_axis.transAxes)
+    loop_axis.set_ylabel("n_l [loops]")
+
+    overlap_axis.plot(strain, scalars["max_overlap"], lw=1.0, color="C1")
+    overlap_axis.axhline(OVERLAP_TARGET, color="C3", lw=0.8, ls=":", label="3 % target")
+    overlap_axis.set_ylabel("max overlap [a_bar]")
+    _legend_above(overlap_axis)
+
+    dt_axis.plot(strain, scalars["dt"], lw=1.0, color="C2")
+    dt_axis.set_yscale("log")
+    dt_axis.set_ylabel("dt [1/gd0]")
+
+    rate_axis.plot(strain, scalars["shear_rate"], lw=1.0, color="C4")
+    rate_axis.axhline(0.0, color="0.5", lw=0.6)
+    rate_axis.set_ylabel("shear rate gd~ [gd0]")
+
+    for axis in axes.ravel():
+        if transient is not None and transient > 0:
+            axis.axvspan(0.0, min(transient, strain[-1]), color="0.85", lw=0, zorder=0)
+        axis.grid(alpha=0.3)
+    for axis in axes[-1]:
+        axis.set_xlabel("strain")
+    shaded = (
+        f"; shaded: the transient (strain < {transient:g}) the sweep analysis discards"
+        if transient
+        else ""
+    )
+    fig.suptitle(f"{_title(series)}\n{series.source}{shaded}", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def plot_run(series: RunSeries, output: str | Path, show: bool = False) -> Path:
     """Draw a run's time series against strain into a PNG (module docstring).
 
@@ -221,73 +304,7 @@ def plot_run(series: RunSeries, output: str | Path, show: bool = False) -> Path:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    scalars, loops = series.scalars, series.loops
-    strain = scalars["strain"]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
-    eta_axis, z_axis, loop_axis, overlap_axis, dt_axis, rate_axis = axes.ravel()
-    transient = series.transient
-    stress = series.imposed_stress
-
-    eta_axis.plot(strain, scalars["eta_r"], lw=0.7, color="0.6", label="eta_r (instantaneous)")
-    running = running_viscosity(strain, scalars["time"], scalars["eta_r"], stress)
-    label = "sigma~ / <gd~>_t (running)" if stress is not None else "running strain average"
-    eta_axis.plot(strain, running, lw=1.8, color="C0", label=label)
-    if transient is not None and strain[-1] > transient:
-        steady = running_viscosity(strain, scalars["time"], scalars["eta_r"], stress, transient)
-        eta_axis.hlines(
-            steady[-1],
-            transient,
-            strain[-1],
-            colors="C3",
-            linestyles="--",
-            label=f"steady after the transient: {steady[-1]:.4g}",
-        )
-    eta_axis.set_ylabel("eta_r [eta0]")
-    eta_axis.legend(fontsize=7, loc="best")
-
-    for key, colour in (("Z", "C0"), ("Z_mu", "C3")):
-        if key in scalars:
-            z_axis.plot(strain, scalars[key], lw=1.0, color=colour, label=key)
-    z_axis.set_ylabel("contacts per particle")
-    z_axis.legend(fontsize=7, loc="lower right")
-
-    orders = [key for key in loops if key.startswith("n_")]
-    cmap = plt.get_cmap("viridis")
-    for k, key in enumerate(orders):
-        shade = cmap(k / max(len(orders) - 1, 1))
-        loop_axis.plot(loops["strain"], loops[key], lw=1.0, color=shade, label=key)
-    if orders:
-        loop_axis.legend(fontsize=7, ncol=3, loc="upper left")
-    else:
-        loop_axis.text(0.5, 0.5, "no loops in this log", ha="center", transform=loop_axis.transAxes)
-    loop_axis.set_ylabel("n_l [loops]")
-
-    overlap_axis.plot(strain, scalars["max_overlap"], lw=1.0, color="C1")
-    overlap_axis.axhline(OVERLAP_TARGET, color="C3", lw=0.8, ls=":", label="3 % target")
-    overlap_axis.set_ylabel("max overlap [a_bar]")
-    overlap_axis.legend(fontsize=7, loc="upper right")
-
-    dt_axis.plot(strain, scalars["dt"], lw=1.0, color="C2")
-    dt_axis.set_yscale("log")
-    dt_axis.set_ylabel("dt [1/gd0]")
-
-    rate_axis.plot(strain, scalars["shear_rate"], lw=1.0, color="C4")
-    rate_axis.axhline(0.0, color="0.5", lw=0.6)
-    rate_axis.set_ylabel("shear rate gd~ [gd0]")
-
-    for axis in axes.ravel():
-        if transient is not None and transient > 0:
-            axis.axvspan(0.0, min(transient, strain[-1]), color="0.85", lw=0, zorder=0)
-        axis.grid(alpha=0.3)
-    for axis in axes[-1]:
-        axis.set_xlabel("strain")
-    shaded = (
-        f"; shaded: the transient (strain < {transient:g}) the sweep analysis discards"
-        if transient
-        else ""
-    )
-    fig.suptitle(f"{_title(series)}\n{series.source}{shaded}", fontsize=8)
-    fig.tight_layout()
+    fig = draw_run(series)
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(output, dpi=120)
