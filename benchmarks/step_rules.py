@@ -352,6 +352,8 @@ def plot_study(records: list[dict]) -> Path:
 
 def study(folder: Path) -> None:
     records = study_records(folder)
+    for record in records:  # sigma~ as written in the scene files (0.3, not 0.30000000000000004)
+        record["sigma"] = float(f"{record['sigma']:.6g}")
     scenes = {(r["phi"], r["mu"], r["sigma"]) for r in records if r["source"] == "this study"}
     records = compare([r for r in records if (r["phi"], r["mu"], r["sigma"]) in scenes])
     records.sort(key=lambda r: (r["phi"], r["mu"], r["sigma"], r["setting"]))
