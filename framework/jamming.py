@@ -261,6 +261,8 @@ class StandstillDetector:
     ...     still.append(detector.observe(state))
     >>> still.index(True)  # the eighth step completes a window of 1.0
     7
+    >>> detector.still_since  # time and strain where the standing window began
+    (0.0, 0.0)
     """
 
     def __init__(self, criterion: StandstillCriterion, state: State) -> None:

@@ -25,6 +25,7 @@ from helpers import clm_models
 from framework.checkpoint import read_checkpoint
 from framework.config import load_scene
 from framework.errors import ConfigError
+from framework.scene_hash import checkpoint_hash
 from workflows.build import build_simulation
 from workflows.cli import main
 from workflows.figures.data import load_results
@@ -257,6 +258,29 @@ def test_steady_viscosity_is_sigma_over_the_mean_rate():
     assert math.isclose(row["eta_r_mean"], np.mean(sigma / rate), rel_tol=1e-12)
     assert row["eta_steady_mean"] != row["eta_r_mean"]  # 1/<gd> is not <1/gd>
     assert math.isnan(row["n_3_mean"])  # no loop records: missing, not zero
+
+
+def test_an_undecided_row_carries_the_last_numbers():
+    """mark_undecided: the status and the final sample's numbers, the last interval's eta."""
+    from workflows.sweep.table import UNDECIDED, mark_undecided
+
+    row = {"sigma": 30.0}
+    series = {
+        "rheology/strain": np.array([0.30, 0.31]),
+        "rheology/time": np.array([100.0, 300.0]),
+        "rheology/eta_r": np.array([1e5, 2e5]),
+        "rheology/Z_mu": np.array([2.5, 2.6]),
+        "loops/n_3": np.array([30.0, 31.0]),
+    }
+    mark_undecided(row, 0.31, series)
+    assert row["status"] == UNDECIDED and "0.31" in row["error"]
+    assert (row["last_strain"], row["last_eta_r"], row["last_Z_mu"], row["last_n_3"]) == (
+        0.31,
+        2e5,
+        2.6,
+        31.0,
+    )
+    assert row["last_interval_eta_r"] == pytest.approx(30.0 * 200.0 / 0.01)
 
 
 def test_a_row_from_stored_records_keeps_the_done_marker_and_the_jam(tmp_path):
@@ -836,6 +860,9 @@ def test_a_point_stopped_in_another_clone_continues_from_the_store(tmp_path, cli
     progress = store / "in-progress" / f"{point_id}.checkpoint.npz"
     # the run's checkpoint before its end (strain 0.018) stands for a stopped point's
     (folder / "checkpoint.prev.npz").replace(progress)
+    digest = checkpoint_hash(expand(sweep)[0].scene)
+    assert sweep_store.progress_checkpoint(store, point_id, digest) == progress
+    assert sweep_store.progress_checkpoint(store, point_id, "another scene") is None
     stored = tiny_sweep(scene=scene, grid={"control.stress": [3.0]}, store=str(store))
     again = run_sweep(stored, tmp_path / "clone", client=client, progress=False)
     assert again.completed == [point_id]
