@@ -115,6 +115,7 @@ def write_checkpoint(
         "step": sim.state.step,
         "strain": sim.state.strain,
         "time": sim.state.time,
+        "cpu_seconds": sim.cpu_seconds(),
     }
     arrays = dict(sim.state_dict())
     arrays["header"] = np.array(json.dumps(header, cls=LosslessEncoder))
@@ -315,5 +316,6 @@ def restore(sim: Simulation, checkpoint: Checkpoint) -> None:
             f"the observers differ from those checkpointed in {checkpoint.path}: {classes}"
         )
     sim.load_state_dict(checkpoint.arrays)
+    sim.cpu_seconds_before = float(checkpoint.header.get("cpu_seconds", 0.0))
     for observer, entry in zip(sim.observers, saved, strict=True):
         observer.load_state_dict(entry["state"])

@@ -268,8 +268,8 @@ class RunConfig(_Strict):
     budget_cpu_minutes: float | None = Field(
         None,
         gt=0.0,
-        description="stop as 'undecided (creeping)' after this much CPU time of the process "
-        "in one run segment (null: none)",
+        description="stop as 'undecided (creeping)' after this much CPU time of stepping, "
+        "the segments before a resume included (null: none)",
     )
     checkpoints: CheckpointScheduleConfig | Literal[False] = Field(
         CheckpointScheduleConfig(), description="periodic checkpoints; false (or off): none"

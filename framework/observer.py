@@ -61,6 +61,10 @@ class RunContext(Protocol):
         """Everything needed to continue the run bit-identically (for checkpoints)."""
         ...
 
+    def cpu_seconds(self) -> float:
+        """CPU seconds [s] the run has spent stepping, earlier segments included."""
+        ...
+
 
 @dataclass
 class RunSummary:

@@ -174,6 +174,9 @@ class Simulation:
         self.interaction_range = max([m.reduced_gap_range for m in self.models] + [0.0])
         self.neighbours = NeighbourList(self.interaction_range, neighbour_skin)
         self.last_dt = 0.0
+        #: CPU seconds [s] of the run's earlier segments (restored from a checkpoint)
+        self.cpu_seconds_before = 0.0
+        self._cpu_origin: float | None = None  # process_time() when this segment started
         #: step [1/gd0] the springs of the current motion are integrated over
         #: (implicit springs, PHYSICS.md §6.6; planned by the integrator), 0: explicit
         self.spring_step = 0.0
@@ -495,7 +498,7 @@ class Simulation:
         self.jam_detector = detector
         jammed = False
         undecided: str | None = None
-        cpu_started = wallclock.process_time()
+        self._cpu_origin = wallclock.process_time()
         stop = _StopRequest(handle_signals)
         opened: list[Observer] = []  # the observers whose on_start ran: they get on_end
         try:
@@ -528,9 +531,7 @@ class Simulation:
                     self._snap_strain(target)
                     jammed = detector is not None and detector.observe(state)
                     if not jammed and self.budget is not None:
-                        undecided = self.budget.spent(
-                            state.step, wallclock.process_time() - cpu_started
-                        )
+                        undecided = self.budget.spent(state.step, self.cpu_seconds())
                     due = [k for k, s in enumerate(schedules) if s.due(state.strain)]
                     if jammed or undecided:  # a final sample of every observer, then stop
                         due = list(range(len(self.observers)))
@@ -557,6 +558,7 @@ class Simulation:
                 error=str(error) or type(error).__name__,
             )
             self._finish(summary, monitor, opened, cause=error)
+            self._end_cpu_segment()
             raise
         summary = RunSummary(
             steps, self.state.strain, self.state.time, wallclock.perf_counter() - started
@@ -572,7 +574,23 @@ class Simulation:
                 "the run reached its length or passed the jam test"
             )
         self._finish(summary, monitor, opened)
+        self._end_cpu_segment()
         return summary
+
+    def cpu_seconds(self) -> float:
+        """CPU seconds [s] the run has spent stepping, earlier segments included.
+
+        The segments before a checkpoint count (:attr:`cpu_seconds_before`, restored
+        from the checkpoint), so a CPU budget holds for a point resumed over several
+        sittings; the current segment counts while :meth:`run` runs.
+        """
+        if self._cpu_origin is None:
+            return self.cpu_seconds_before
+        return self.cpu_seconds_before + wallclock.process_time() - self._cpu_origin
+
+    def _end_cpu_segment(self) -> None:
+        self.cpu_seconds_before = self.cpu_seconds()
+        self._cpu_origin = None
 
     def _jam_detector(self) -> JamDetector | StandstillDetector | None:
         """A fresh jam detector for a stress-controlled run with a criterion, else None."""

@@ -188,6 +188,29 @@ def test_a_run_that_spends_its_budget_is_undecided():
     assert sim.observers[0].columns()["step"][-1] == 20
 
 
+def test_the_cpu_budget_counts_the_segments_before_a_checkpoint(tmp_path):
+    # a point resumed over several sittings: the CPU of the earlier segments travels
+    # in the checkpoint and counts against the budget of the next segment
+    from framework.checkpoint import read_checkpoint, restore, write_checkpoint
+
+    data = copy.deepcopy(SCENE)
+    data["run"]["budget_cpu_minutes"] = 1.0
+    first = build_simulation(parse_scene(data))
+    assert first.run(until_strain=0.01).status == "completed"
+    spent = first.cpu_seconds()
+    assert spent > 0.0
+    first.cpu_seconds_before += 60.0  # as if the first segment had taken a minute
+    write_checkpoint(first, tmp_path)
+    resumed = build_simulation(parse_scene(data))
+    restore(resumed, read_checkpoint(tmp_path / "checkpoint.npz"))
+    assert resumed.cpu_seconds() == pytest.approx(spent + 60.0, abs=1e-9)
+    summary = resumed.run(until_strain=0.05)
+    assert summary.status == "undecided"
+    assert "CPU budget of 1 minutes" in (summary.error or "")
+    # a fresh run of the same scene with no earlier segments completes
+    assert build_simulation(parse_scene(data)).run(until_strain=0.05).status == "completed"
+
+
 def test_a_static_state_under_a_vanishing_stress_is_jammed_by_the_engine():
     # stress 1e-9 on 40 separated disks: the strain moves ~1e-9 per time unit, nothing
     # touches, so the run stands still and the engine stops it as jammed (dt_max 0.01
@@ -243,3 +266,40 @@ def test_the_n2000_sweeps_judge_every_point_with_the_standstill_test_and_a_budge
             criterion = jam_criterion(point.scene)
             kn = point.scene.models[2].kn
             assert criterion.window == pytest.approx(2.5e5 / kn)  # 1000 / (4 delta_L kn)
+
+
+def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
+    # docs/reproduction.md, "The jamming line at N = 1000 and 2000": the nine states at
+    # N = 1000 (two seeds) and 2000 (one), the five N = 500 jams with three seeds; the
+    # settings of the thickened-state winner, the standstill test and a budget everywhere
+    from collections import Counter
+    from pathlib import Path
+
+    from workflows.sweep.points import expand
+    from workflows.sweep.spec import load_sweep
+
+    folder = Path(__file__).parents[1] / "configs" / "sweeps"
+    points = expand(load_sweep(folder / "jamming-line.yaml"))
+    cells: Counter = Counter()
+    for point in points:
+        scene = point.scene
+        contact = scene.models[2]
+        state = (scene.particles.area_fraction, contact.friction.mu, scene.control.stress)
+        cells[state, scene.particles.n] += 1
+        assert scene.integrator.springs == "implicit"
+        assert scene.integrator.step_rule == "displacement"
+        assert scene.integrator.disp_max == 1e-3 and scene.integrator.error_tolerance is None
+        assert scene.run.jam_test == "standstill" and scene.run.jam_window is None
+        assert scene.run.budget_cpu_minutes == pytest.approx(0.06 * scene.particles.n)
+        assert scene.run.strain == (3.0 if scene.particles.n == 2000 else 5.0)
+        assert contact.kn == max(1e3, 100 * scene.control.stress) and contact.kt == contact.kn / 2
+    jams = {(0.78, 10.0, 30.0), (0.79, 1.0, 30.0), (0.78, 1.0, 100.0), (0.79, 1.0, 100.0),
+            (0.78, 10.0, 100.0)}
+    flowing = {(0.78, 1.0, 30.0), (0.79, 1.0, 10.0), (0.78, 10.0, 10.0), (0.78, 0.1, 100.0)}
+    expected = {(s, 1000): 2 for s in jams | flowing} | {(s, 2000): 1 for s in jams | flowing}
+    expected |= {(s, 500): 3 for s in jams}
+    assert dict(cells) == expected
+    assert len({p.id for p in points}) == len(points) == 42
+    # the decisive cells first: the real N = 500 jam (mu 10, sigma~ 30) at every N
+    first = [(p.scene.particles.n, p.scene.control.stress) for p in points[:6]]
+    assert first == [(500, 30.0)] * 3 + [(1000, 30.0)] * 2 + [(2000, 30.0)]

@@ -341,7 +341,6 @@ def _run_segment(
     folder: Path, scene: SceneConfig, task: PointTask, started: float, checkpoint: Checkpoint | None
 ) -> dict:
     """Run (or resume) the point; ``started`` is the point's start, earlier segments included."""
-    cpu_started = time.process_time()
     report = _reporter(task)
     total = float(scene.run.strain or 0.0)
     report({"event": "start", "total": total})
@@ -379,11 +378,12 @@ def _run_segment(
         row.update(
             steps=sim.state.step, wall_s=time.perf_counter() - started, truncated=int(truncated)
         )
-        # the counters and the CPU time are of this segment (a resumed point's start at
-        # zero); the CPU seconds are the worker process's (one point per worker process)
+        # the counters are of this segment (a resumed point's start at zero); the CPU
+        # seconds are the stepping's, earlier segments included (Simulation.cpu_seconds:
+        # 0 for the segments of a checkpoint written before loopdem recorded them)
         records = {
             "loopdem_version": loopdem_version(),
-            "cpu_s": time.process_time() - cpu_started,
+            "cpu_s": sim.cpu_seconds(),
             **sim.integrator.counters.as_dict(),
         }
         row.update(records)
