@@ -246,7 +246,7 @@ def study_records(folder: Path) -> list[dict]:
             "phi": float(row["phi"]), "mu": float(row["mu"]), "sigma": float(row["sigma"]),
             "setting": setting_of(row), "source": "this study", "status": row["status"],
             "strain": reached, "steps_per_strain": steps / reached,
-            "cpu_per_strain_s": float(row.get("cpu_s", math.nan)) / reached,
+            "cpu_per_strain_s": _cpu_per_step(row) * steps / reached,
             "redos_per_step": (float(row.get("redone_for_speed", 0) or 0)
                                + float(row.get("redone_for_target", 0) or 0)) / steps,
             "flips_per_strain": flips / reached, "max_overlap": float(row["max_overlap_max"]),
@@ -255,6 +255,18 @@ def study_records(folder: Path) -> list[dict]:
                for k, suffix in (("", "_mean"), ("_err", "_err"))},
         })  # fmt: skip
     return records
+
+
+def _cpu_per_step(row: dict) -> float:
+    """CPU seconds per step of a sweep row, from the steps its ``cpu_s`` covers.
+
+    ``cpu_steps`` where the row has it; rows written before it record the CPU of their
+    last segment only, whose steps the ``set_by_*`` counters count.
+    """
+    covered = float(row.get("cpu_steps", math.nan) or math.nan)
+    if not covered > 0:
+        covered = sum(float(v or 0) for k, v in row.items() if k.startswith("set_by_"))
+    return float(row.get("cpu_s", math.nan)) / covered if covered > 0 else math.nan
 
 
 def compare(records: list[dict]) -> list[dict]:

@@ -116,6 +116,7 @@ def write_checkpoint(
         "strain": sim.state.strain,
         "time": sim.state.time,
         "cpu_seconds": sim.cpu_seconds(),
+        "cpu_steps": sim.cpu_steps(),
     }
     arrays = dict(sim.state_dict())
     arrays["header"] = np.array(json.dumps(header, cls=LosslessEncoder))
@@ -317,5 +318,8 @@ def restore(sim: Simulation, checkpoint: Checkpoint) -> None:
         )
     sim.load_state_dict(checkpoint.arrays)
     sim.cpu_seconds_before = float(checkpoint.header.get("cpu_seconds", 0.0))
+    # (a header with the seconds but not the steps counted every step before it)
+    recorded = checkpoint.header["step"] if "cpu_seconds" in checkpoint.header else 0
+    sim.cpu_steps_before = int(checkpoint.header.get("cpu_steps", recorded))
     for observer, entry in zip(sim.observers, saved, strict=True):
         observer.load_state_dict(entry["state"])

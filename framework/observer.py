@@ -65,6 +65,10 @@ class RunContext(Protocol):
         """CPU seconds [s] the run has spent stepping, earlier segments included."""
         ...
 
+    def cpu_steps(self) -> int:
+        """The steps :meth:`cpu_seconds` covers."""
+        ...
+
 
 @dataclass
 class RunSummary:

@@ -174,9 +174,12 @@ class Simulation:
         self.interaction_range = max([m.reduced_gap_range for m in self.models] + [0.0])
         self.neighbours = NeighbourList(self.interaction_range, neighbour_skin)
         self.last_dt = 0.0
-        #: CPU seconds [s] of the run's earlier segments (restored from a checkpoint)
+        #: CPU seconds [s] of the run's earlier segments and the steps they took
+        #: (restored from a checkpoint; a checkpoint that did not record them: 0, 0)
         self.cpu_seconds_before = 0.0
+        self.cpu_steps_before = 0
         self._cpu_origin: float | None = None  # process_time() when this segment started
+        self._cpu_origin_step = 0  # state.step when this segment started
         #: step [1/gd0] the springs of the current motion are integrated over
         #: (implicit springs, PHYSICS.md §6.6; planned by the integrator), 0: explicit
         self.spring_step = 0.0
@@ -499,6 +502,7 @@ class Simulation:
         jammed = False
         undecided: str | None = None
         self._cpu_origin = wallclock.process_time()
+        self._cpu_origin_step = state.step
         stop = _StopRequest(handle_signals)
         opened: list[Observer] = []  # the observers whose on_start ran: they get on_end
         try:
@@ -588,8 +592,15 @@ class Simulation:
             return self.cpu_seconds_before
         return self.cpu_seconds_before + wallclock.process_time() - self._cpu_origin
 
+    def cpu_steps(self) -> int:
+        """The steps :meth:`cpu_seconds` covers (fewer than ``state.step`` after a
+        resume from a checkpoint that did not record its CPU time)."""
+        if self._cpu_origin is None:
+            return self.cpu_steps_before
+        return self.cpu_steps_before + self.state.step - self._cpu_origin_step
+
     def _end_cpu_segment(self) -> None:
-        self.cpu_seconds_before = self.cpu_seconds()
+        self.cpu_seconds_before, self.cpu_steps_before = self.cpu_seconds(), self.cpu_steps()
         self._cpu_origin = None
 
     def _jam_detector(self) -> JamDetector | StandstillDetector | None:

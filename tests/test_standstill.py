@@ -204,9 +204,18 @@ def test_the_cpu_budget_counts_the_segments_before_a_checkpoint(tmp_path):
     resumed = build_simulation(parse_scene(data))
     restore(resumed, read_checkpoint(tmp_path / "checkpoint.npz"))
     assert resumed.cpu_seconds() == pytest.approx(spent + 60.0, abs=1e-9)
+    assert resumed.cpu_steps() == first.state.step > 0
     summary = resumed.run(until_strain=0.05)
     assert summary.status == "undecided"
     assert "CPU budget of 1 minutes" in (summary.error or "")
+    assert resumed.cpu_steps() == resumed.state.step == first.state.step + 1
+    # a checkpoint that recorded no CPU time: its steps are not covered
+    # (the header of a checkpoint older than the record has neither entry)
+    old = read_checkpoint(tmp_path / "checkpoint.npz")
+    old.header.pop("cpu_seconds"), old.header.pop("cpu_steps")
+    again = build_simulation(parse_scene(data))
+    restore(again, old)
+    assert again.cpu_seconds() == 0.0 and again.cpu_steps() == 0
     # a fresh run of the same scene with no earlier segments completes
     assert build_simulation(parse_scene(data)).run(until_strain=0.05).status == "completed"
 

@@ -329,11 +329,12 @@ def read_table(path: str | Path) -> dict[str, np.ndarray]:
 
 
 #: what a point's done marker records of its run besides steps and wall time: the
-#: project version, the CPU seconds and the integrator's counters
+#: project version, the CPU seconds, the steps they cover and the integrator's counters
 #: (framework.integrators.StepCounters)
 RUN_RECORD_KEYS = (
     "loopdem_version",
     "cpu_s",
+    "cpu_steps",
     "redone_for_speed",
     "redone_for_target",
     "stick_slip_flips",

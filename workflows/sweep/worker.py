@@ -379,11 +379,13 @@ def _run_segment(
             steps=sim.state.step, wall_s=time.perf_counter() - started, truncated=int(truncated)
         )
         # the counters are of this segment (a resumed point's start at zero); the CPU
-        # seconds are the stepping's, earlier segments included (Simulation.cpu_seconds:
-        # 0 for the segments of a checkpoint written before loopdem recorded them)
+        # seconds are the stepping's, earlier segments included, over cpu_steps steps
+        # (Simulation.cpu_seconds: fewer than steps after a resume from a checkpoint
+        # written before loopdem recorded its CPU time)
         records = {
             "loopdem_version": loopdem_version(),
             "cpu_s": sim.cpu_seconds(),
+            "cpu_steps": sim.cpu_steps(),
             **sim.integrator.counters.as_dict(),
         }
         row.update(records)
