@@ -593,8 +593,11 @@ class Simulation:
         return self.cpu_seconds_before + wallclock.process_time() - self._cpu_origin
 
     def cpu_steps(self) -> int:
-        """The steps :meth:`cpu_seconds` covers (fewer than ``state.step`` after a
-        resume from a checkpoint that did not record its CPU time)."""
+        """The steps :meth:`cpu_seconds` covers.
+
+        Fewer than ``state.step`` after a resume from a checkpoint that did not record
+        its CPU time.
+        """
         if self._cpu_origin is None:
             return self.cpu_steps_before
         return self.cpu_steps_before + self.state.step - self._cpu_origin_step

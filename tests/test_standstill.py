@@ -302,8 +302,13 @@ def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
         assert scene.run.budget_cpu_minutes == pytest.approx(0.06 * scene.particles.n)
         assert scene.run.strain == (3.0 if scene.particles.n == 2000 else 5.0)
         assert contact.kn == max(1e3, 100 * scene.control.stress) and contact.kt == contact.kn / 2
-    jams = {(0.78, 10.0, 30.0), (0.79, 1.0, 30.0), (0.78, 1.0, 100.0), (0.79, 1.0, 100.0),
-            (0.78, 10.0, 100.0)}
+    jams = {
+        (0.78, 10.0, 30.0),
+        (0.79, 1.0, 30.0),
+        (0.78, 1.0, 100.0),
+        (0.79, 1.0, 100.0),
+        (0.78, 10.0, 100.0),
+    }
     flowing = {(0.78, 1.0, 30.0), (0.79, 1.0, 10.0), (0.78, 10.0, 10.0), (0.78, 0.1, 100.0)}
     expected = {(s, 1000): 2 for s in jams | flowing} | {(s, 2000): 1 for s in jams | flowing}
     expected |= {(s, 500): 3 for s in jams}
