@@ -1,0 +1,170 @@
+"""The tables and figures of docs/reproduction.md, "The jamming line at N = 1000 and 2000".
+
+Run from the repository root (after or during the sweeps; cells still running are
+listed as pending)::
+
+    python docs/figures/jamming_line.py
+
+It reads the jamming-line store (``docs/sweeps/jamming-line/``: N = 500 with three
+seeds, 1000 with two, 2000 with one), the N = 500 store (``docs/sweeps/seed-n500/``,
+seed 1, 20 strain units, the viscosity threshold it ran with), the N = 200 store
+(``docs/sweeps/seed-small-implicit/``, implicit springs, the viscosity threshold 1e7
+by the same test as N = 500 then) and the convergence
+study (``docs/sweeps/jam-convergence/``), prints per state and N the runs' outcome
+("k of M jammed", the jam strains, eta_r and n_3 of the runs that flowed), n_3 / N at
+each jam against the N = 500 range under both readings of the seed's n3J = 150, and
+the CPU time of each part, and writes ``docs/figures/jamming-line/cells.csv``,
+``flow_curves.png`` (eta_r against sigma~, every N) and ``jam_strain.png`` (the jam
+strain against N).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from workflows.figures.jamming_line import (  # noqa: E402
+    N3_PER_PARTICLE_N500,
+    Cell,
+    Outcome,
+    cells,
+    n3j_sizes,
+    store_outcomes,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SWEEPS = ROOT / "docs" / "sweeps"
+OUT = ROOT / "docs" / "figures" / "jamming-line"
+#: the nine states of the jamming-line sweep: (phi, mu, sigma~)
+STATES = [
+    (0.78, 10.0, 30.0), (0.79, 1.0, 30.0), (0.78, 1.0, 100.0), (0.79, 1.0, 100.0),
+    (0.78, 10.0, 100.0), (0.78, 1.0, 30.0), (0.79, 1.0, 10.0), (0.78, 10.0, 10.0),
+    (0.78, 0.1, 100.0),
+]  # fmt: skip
+JAM_STATES = STATES[:5]
+
+
+def _gather() -> dict[str, list[Outcome]]:
+    parts: dict[str, list[Outcome]] = {}
+    for name in ("jamming-line", "seed-n500", "seed-small-implicit", "jam-convergence"):
+        if (SWEEPS / name / "points").is_dir():
+            parts[name] = store_outcomes(SWEEPS / name)
+    return parts
+
+
+def _by_state(outcomes: list[Outcome]) -> dict[tuple[float, float, float, int], Cell]:
+    wanted = set(STATES)
+    return {k: c for k, c in cells(outcomes).items() if k[:3] in wanted}
+
+
+def _print_cells(grouped: dict[tuple[float, float, float, int], Cell]) -> list[dict]:
+    rows = []
+    print("| phi | mu | sigma~ | N | runs | outcome | eta_r (flowing) | n_3 / N (flowing) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (phi, mu, sigma, n), cell in grouped.items():
+        eta, eta_err = cell.flowing_mean("eta_r")
+        n3, n3_err = cell.flowing_mean("n_3")
+        sources = sorted({r.source for r in cell.runs})
+        row = {
+            "phi": phi, "mu": mu, "sigma": sigma, "n": n, "runs": len(cell.runs),
+            "outcome": cell.verdict, "eta_r": eta, "eta_r_err": eta_err,
+            "n_3_per_particle": n3 / n, "n_3_per_particle_err": n3_err / n,
+            "n_3_at_jam_per_particle": ";".join(f"{v:.4f}" for v in cell.n3_at_jam_per_particle()),
+            "sources": ";".join(sources),
+        }  # fmt: skip
+        rows.append(row)
+        flowing = f"{eta:.4g} ± {eta_err:.2g}" if math.isfinite(eta) else ""
+        per = f"{n3 / n:.4f} ± {n3_err / n:.4f}" if math.isfinite(n3) else ""
+        print(f"| {phi:g} | {mu:g} | {sigma:g} | {n} | {len(cell.runs)} | {cell.verdict} "
+              f"| {flowing} | {per} |")  # fmt: skip
+    return rows
+
+
+def _flow_curves(parts: dict[str, list[Outcome]]) -> None:
+    everything = [o for runs in parts.values() for o in runs if o.source != "jam-convergence"]
+    grouped = cells(everything)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
+    colours = {200: "#9e9e9e", 500: "#1f77b4", 1000: "#ff7f0e", 2000: "#d62728"}
+    for ax, (phi, mu) in zip(axes, [(0.78, 1.0), (0.79, 1.0), (0.78, 10.0)], strict=True):
+        for n, colour in colours.items():
+            keys = sorted(k for k in grouped if k[:2] == (phi, mu) and k[3] == n)
+            xs, ys, errs, stopped = [], [], [], []
+            for key in keys:
+                eta, err = grouped[key].flowing_mean("eta_r")
+                if math.isfinite(eta):
+                    xs.append(key[2]), ys.append(eta), errs.append(err)
+                if any(r.status != "completed" for r in grouped[key].runs):
+                    stopped.append(key[2])
+            if xs:
+                ax.errorbar(xs, ys, yerr=errs, color=colour, marker="o", label=f"N = {n}")
+            if stopped:
+                ax.scatter(stopped, [3e5] * len(stopped), color=colour, marker="^", s=40)
+        ax.set(xscale="log", yscale="log", xlabel="sigma~", title=f"phi {phi:g}, mu {mu:g}")
+    axes[0].set_ylabel("eta_r (runs that flowed; triangles: a run jammed or undecided)")
+    axes[0].legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(OUT / "flow_curves.png", dpi=120)
+    plt.close(fig)
+
+
+def _jam_strains(grouped: dict[tuple[float, float, float, int], Cell]) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    markers = {"jammed": "o", "completed": "^", "undecided (creeping)": "s", "truncated": "D"}
+    for k, state in enumerate(JAM_STATES):
+        colour = f"C{k}"
+        for key, cell in grouped.items():
+            if key[:3] != state:
+                continue
+            for run in cell.runs:
+                filled = colour if run.status == "jammed" else "none"
+                ax.scatter(run.n * (1 + 0.03 * (k - 2)), run.strain, marker=markers[run.status],
+                           edgecolors=colour, facecolors=filled, s=45)  # fmt: skip
+        ax.plot(
+            [], [], color=colour, label=f"phi {state[0]:g}, mu {state[1]:g}, sigma~ {state[2]:g}"
+        )
+    for status, marker in markers.items():
+        ax.scatter([], [], marker=marker, edgecolors="k", facecolors="none", label=status)
+    ax.set(xscale="log", yscale="log", xlabel="N", ylabel="strain: at the jam (filled), reached")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(OUT / "jam_strain.png", dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    """Print the tables and write cells.csv and the two figures."""
+    OUT.mkdir(parents=True, exist_ok=True)
+    parts = _gather()
+    line = parts.get("jamming-line", []) + parts["seed-small-implicit"]
+    grouped = _by_state(line)
+    rows = _print_cells(grouped)
+    with open(OUT / "cells.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    print("\nclaim 10: n_3 / N at each jam, against", N3_PER_PARTICLE_N500, "at N = 500")
+    for key, cell in grouped.items():
+        for value in cell.n3_at_jam_per_particle():
+            sizes = n3j_sizes(value)
+            print(f"  {key}: {value:.4f} (n3J = 150 at N = {sizes['loops']:.0f} as loops, "
+                  f"{sizes['edges']:.0f} as edges)")  # fmt: skip
+    print("\nCPU hours of each part (stepping, whole runs):")
+    for name, runs in parts.items():
+        spent = [r.cpu_minutes for r in runs if math.isfinite(r.cpu_minutes)]
+        print(f"  {name}: {sum(spent) / 60:.2f} h over {len(spent)} of {len(runs)} runs")
+    if "jam-convergence" in parts:
+        print("\nconvergence of the N = 500 jams (seed 1, one setting changed each):")
+        for run in sorted(parts["jam-convergence"], key=lambda r: (r.phi, r.mu, r.sigma)):
+            print(f"  {run.point_id}: {run.status} at strain {run.strain:.4g}")
+    _flow_curves(parts)
+    _jam_strains(grouped)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,54 @@
+"""The jamming-line verdicts (workflows.figures.jamming_line): k of M runs, never a fraction.
+
+Constructed outcomes, so every verdict and number is exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from workflows.figures.jamming_line import Outcome, _outcome, cells, n3j_sizes
+
+
+def _run(status, strain, n=1000, seed=1, eta=math.nan, err=math.nan, n_3_last=math.nan):
+    return Outcome(f"p{seed}", "test", n, seed, 0.78, 10.0, 30.0, status, strain,
+                   eta_r=eta, eta_r_err=err, n_3_last=n_3_last)  # fmt: skip
+
+
+def test_a_cell_says_how_many_runs_jammed_and_where_the_others_stopped():
+    grouped = cells([
+        _run("jammed", 0.81, seed=1, n_3_last=50.0),
+        _run("completed", 5.0, seed=2, eta=1.0e4, err=3.0e3),
+        _run("undecided (creeping)", 1.7, seed=3),
+        _run("jammed", 0.41, n=500),
+    ])  # fmt: skip
+    assert list(grouped) == [(0.78, 10.0, 30.0, 500), (0.78, 10.0, 30.0, 1000)]
+    cell = grouped[0.78, 10.0, 30.0, 1000]
+    assert cell.verdict == (
+        "1 of 3 jammed (at 0.81); 1 flowed to 5; 1 undecided (budget spent at 1.7)"
+    )
+    assert cell.flowing_mean("eta_r") == (1.0e4, 3.0e3)
+    assert cell.n3_at_jam_per_particle() == [0.05]
+    assert grouped[0.78, 10.0, 30.0, 500].verdict == "1 of 1 jammed (at 0.41)"
+
+
+def test_two_flowing_runs_average_with_their_errors_combined():
+    runs = [_run("completed", 5, seed=1, eta=100.0, err=3.0),
+            _run("completed", 5, seed=2, eta=200.0, err=4.0)]  # fmt: skip
+    cell = cells(runs)[0.78, 10.0, 30.0, 1000]
+    assert cell.flowing_mean("eta_r") == pytest.approx((150.0, 2.5))
+
+
+def test_a_run_cut_short_is_truncated_not_flowing():
+    row = {"point_id": "x", "n_particles": 200, "phi": 0.78, "mu": 1, "sigma": 30,
+           "status": "completed", "strain": 7.0, "strain_reached": 1.9}  # fmt: skip
+    assert _outcome(row, "small", math.nan).status == "truncated"
+    row["strain_reached"] = 7.0
+    assert _outcome(row, "small", math.nan).status == "completed"
+
+
+def test_the_seed_n3j_as_loops_or_as_edges():
+    # n_3 / N = 0.05: 150 loops at N = 3000, 150 edges (50 loops) at N = 1000
+    assert n3j_sizes(0.05) == pytest.approx({"loops": 3000.0, "edges": 1000.0})
