@@ -26,8 +26,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import yaml
 
-from framework.config import dump_scene
+from framework.config import SceneConfig, dump_scene, parse_scene, scene_identity
 from framework.errors import ConfigError, LoopdemWarning
 from framework.json_data import LosslessEncoder
 from framework.scene_hash import checkpoint_hash
@@ -89,7 +90,8 @@ def write_checkpoint(
     """Write ``directory/checkpoint.npz`` atomically; the old one becomes ``checkpoint.prev.npz``.
 
     A ``"failed"`` state goes to ``checkpoint.failed.npz`` instead, so the last
-    good checkpoint stays the one a resume starts from.
+    good checkpoint stays the one a resume starts from. A write that fails (a full
+    disk) removes its temporary files and leaves the checkpoints there were.
 
     Parameters
     ----------
@@ -122,18 +124,23 @@ def write_checkpoint(
     target = directory / (FAILED_NAME if status == "failed" else CHECKPOINT_NAME)
     keep_previous = keep_previous and status != "failed"
     temporary = directory / f".{CHECKPOINT_NAME}.{os.getpid()}.tmp"
-    with open(temporary, "wb") as handle:
-        np.savez(handle, **arrays)  # type: ignore[arg-type]  # numpy stub: kwargs are arrays
-        handle.flush()
-        os.fsync(handle.fileno())
-    if keep_previous and target.exists():
-        # the current checkpoint becomes the previous one without ever leaving the
-        # folder without a checkpoint.npz: hard link, then atomic renames
-        link = directory / f".{PREVIOUS_NAME}.{os.getpid()}.tmp"
+    link = directory / f".{PREVIOUS_NAME}.{os.getpid()}.tmp"
+    try:
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **arrays)  # type: ignore[arg-type]  # numpy stub: kwargs are arrays
+            handle.flush()
+            os.fsync(handle.fileno())
+        if keep_previous and target.exists():
+            # the current checkpoint becomes the previous one without ever leaving the
+            # folder without a checkpoint.npz: hard link, then atomic renames
+            link.unlink(missing_ok=True)
+            os.link(target, link)
+            os.replace(link, directory / PREVIOUS_NAME)
+        os.replace(temporary, target)
+    except BaseException:  # a full disk: no temporary file stays, the old checkpoints do
+        temporary.unlink(missing_ok=True)
         link.unlink(missing_ok=True)
-        os.link(target, link)
-        os.replace(link, directory / PREVIOUS_NAME)
-    os.replace(temporary, target)
+        raise
     descriptor = os.open(directory, os.O_RDONLY)
     try:
         os.fsync(descriptor)
@@ -295,15 +302,78 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     return _read_file(path)
 
 
-def restore(sim: Simulation, checkpoint: Checkpoint) -> None:
+#: the keys in which a run may continue from a checkpoint of another scene: its end
+END_KEYS = ("run.strain",)
+
+
+def checkpointed_scene(checkpoint: Checkpoint) -> SceneConfig:
+    """The resolved scene a checkpoint was written by (its header's ``scene``)."""
+    return parse_scene(yaml.safe_load(checkpoint.header["scene"]), str(checkpoint.path))
+
+
+def scene_differences(
+    scene: SceneConfig, checkpoint: Checkpoint, ignore: tuple[str, ...] = END_KEYS
+) -> list[str]:
+    """The dotted keys in which ``scene`` differs from the checkpoint's, ``ignore`` aside.
+
+    Both scenes are compared by their identity (:func:`framework.config.scene_identity`).
+
+    Parameters
+    ----------
+    scene : SceneConfig
+        The scene to continue with.
+    checkpoint : Checkpoint
+        The checkpoint to continue from.
+    ignore : tuple of str
+        Keys that may differ (by default the end strain).
+
+    Returns
+    -------
+    list of str
+        Sorted keys, e.g. ``["control.stress", "seed"]`` (empty: the same run).
+    """
+    old = scene_identity(checkpointed_scene(checkpoint))
+    new = scene_identity(scene)
+    return sorted(k for k in _differing(old, new, "") if k not in ignore)
+
+
+def _differing(old: Any, new: Any, prefix: str) -> list[str]:
+    if isinstance(old, dict) and isinstance(new, dict):
+        found: list[str] = []
+        for key in sorted(set(old) | set(new)):
+            path = f"{prefix}.{key}" if prefix else str(key)
+            found += _differing(old.get(key, _MISSING), new.get(key, _MISSING), path)
+        return found
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        found = []
+        for k, (a, b) in enumerate(zip(old, new, strict=True)):
+            found += _differing(a, b, f"{prefix}.{k}")
+        return found
+    return [] if old == new else [prefix]
+
+
+_MISSING = object()
+
+
+def restore(sim: Simulation, checkpoint: Checkpoint, new_end: bool = False) -> None:
     """Load a checkpoint into a simulation built from the same scene.
 
     Raises :class:`~framework.errors.ConfigError` when the scene differs from the
-    checkpoint's (its hash) or the observers do not match.
+    checkpoint's (its hash) or the observers do not match. With ``new_end`` the scene
+    may differ in its end strain (``run.strain``, a run extended to a later end), in
+    nothing else: the error names the keys that differ.
     """
     if sim.scene is not None:
         expected = checkpoint.header["scene_hash"]
-        if checkpoint_hash(sim.scene) != expected:
+        if new_end:
+            changed = scene_differences(sim.scene, checkpoint)
+            if changed:
+                raise ConfigError(
+                    f"the scene differs from the one checkpointed in {checkpoint.path} in "
+                    f"{', '.join(changed)}, not only in its end strain (run.strain): a run "
+                    "can be extended, not changed; start a new run for another scene"
+                )
+        elif checkpoint_hash(sim.scene) != expected:
             raise ConfigError(
                 f"the scene differs from the one checkpointed in {checkpoint.path}; resume "
                 "with the run folder's scene.resolved.yaml"

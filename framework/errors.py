@@ -49,6 +49,33 @@ class ObserverError(LoopdemError, RuntimeError):
         self.observer = observer
 
 
+class WriteError(LoopdemError):
+    """A file could not be written while a command ran (a full disk, read-only, a quota).
+
+    The message names the folder, the file and the cause in words
+    (:func:`framework.atomic_files.write_failure`); the command exits with 74.
+
+    Parameters
+    ----------
+    message : str
+        What failed.
+    folder : str
+        The folder being written.
+    code : int or None
+        The ``errno`` of the failed write.
+    fix : str
+        What to do about it (``"free some space"``).
+    """
+
+    def __init__(
+        self, message: str, folder: str = "", code: int | None = None, fix: str = "fix the cause"
+    ) -> None:
+        super().__init__(message)
+        self.folder = folder
+        self.code = code
+        self.fix = fix
+
+
 class RunInterrupted(LoopdemError):
     """A run stopped early on request (SIGINT, SIGTERM or its wall-clock limit).
 

@@ -115,6 +115,9 @@ class Observer:
     #: wall-clock seconds after which the engine calls :meth:`on_wall_clock` when no
     #: sample came (inf: never); for work that must not wait for a run that crawls
     wall_interval: float = math.inf
+    #: whether it still takes a sample that another observer failed (so that every log
+    #: ends at the same sample); False for a checkpoint writer, which must not save it
+    completes_failed_samples: bool = True
 
     def __init__(self, every: float = 0.1, at_start: bool = False) -> None:
         if not every > 0:

@@ -536,9 +536,7 @@ class Simulation:
                         due = list(range(len(self.observers)))
                     if due:
                         observed = perf_counter()
-                        snap = self.snapshot()
-                        for k in due:
-                            _call(self.observers[k], "on_sample", snap)
+                        _sample(self.observers, due, self.snapshot())
                         self.timers.add("observers", perf_counter() - observed)
                         wall_calls.sampled(due)
                     wall_calls.call_due(self)
@@ -688,17 +686,41 @@ def _end(current: float, add: float | None, until: float | None) -> float:
 def _call(observer: Observer, hook: str, argument: Any) -> None:
     """Call an observer's hook; an error that is not loopdem's becomes an :class:`ObserverError`.
 
-    The message names the observer, the hook and the original error (kept as the cause).
+    The message names the strain, the observer, the hook and the original error (kept
+    as the cause): ``failed at strain 0.012 in observer Boom (on_sample): ...``.
     """
     try:
         getattr(observer, hook)(argument)
     except LoopdemError:
         raise
     except Exception as error:
+        state = getattr(argument, "state", argument)  # a snapshot, a summary or the simulation
+        strain = float(getattr(state, "strain", math.nan))
         raise ObserverError(
-            f"observer {type(observer).__name__} failed in {hook}: {type(error).__name__}: {error}",
+            f"failed at strain {strain:.6g} in observer {type(observer).__name__} ({hook}): "
+            f"{type(error).__name__}: {error}",
             observer=type(observer).__name__,
         ) from error
+
+
+def _sample(observers: Sequence[Observer], due: Sequence[int], snap: Snapshot) -> None:
+    """Give the snapshot to the observers ``due``; the first that fails is raised after the rest.
+
+    An observer that raises does not cut the sample short: every other observer that
+    records samples (:attr:`~framework.observer.Observer.completes_failed_samples`) takes
+    it, so every log of the run ends at the same last sample.
+    """
+    failure: ObserverError | None = None
+    for k in due:
+        observer = observers[k]
+        if failure is not None and not observer.completes_failed_samples:
+            continue
+        try:
+            _call(observer, "on_sample", snap)
+        except ObserverError as error:
+            failure = failure or error
+    if failure is not None:
+        raise failure
 
 
 class _WallClockCalls:

@@ -56,6 +56,8 @@ class CheckpointWriter(Observer):
 
     priority = 20
     name = "checkpoint"
+    #: a sample that another observer failed is not saved: the resume starts before it
+    completes_failed_samples = False
 
     def __init__(
         self,

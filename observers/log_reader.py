@@ -138,6 +138,11 @@ class RunLog:
         """How the run ended (``"completed"``, ``"failed"``, ...); None if unknown."""
         return self.metadata.get("run_end", {}).get("status")
 
+    @property
+    def error(self) -> str:
+        """Why the run stopped (``failed at strain 0.012 in observer Boom ...``); "" if it did not."""
+        return self.metadata.get("run_end", {}).get("error", "")
+
     def sample(self, k: int) -> Sample:
         """Sample ``k`` as a :class:`Sample` (what the loggers wrote).
 

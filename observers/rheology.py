@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import os
 from pathlib import Path
 from typing import IO
 
@@ -63,9 +65,22 @@ class Rheology(Recorder):
         if self._file is None or any(k not in self._columns for k in record):
             self._rewrite()  # the first row, or a key not in the header yet
         else:
-            assert self._file is not None
+            self._append(record)
+
+    def _append(self, record: dict[str, float]) -> None:
+        """Append one row; a failed write (a full disk) cuts the file back to its last whole row."""
+        assert self._file is not None and self.csv_path is not None
+        whole = self._file.tell()
+        try:
             csv.writer(self._file, lineterminator="\n").writerow(self._row(record))
             self._file.flush()
+        except OSError:
+            with contextlib.suppress(OSError):
+                self._file.close()  # its descriptor closes even when the flush fails again
+            self._file = None
+            with contextlib.suppress(OSError):
+                os.truncate(self.csv_path, whole)
+            raise
 
     def _row(self, record: dict[str, float]) -> list[str]:
         cells = []

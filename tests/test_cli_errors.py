@@ -6,6 +6,7 @@ makes every check run makes before its first step.
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -61,20 +62,37 @@ def watchers(tmp_path, monkeypatch):
     return "watchers_for_test:Boom"
 
 
-def test_an_observer_that_raises_stops_the_run_cleanly(tmp_path, capsys, watchers):
+def test_an_observer_that_raises_stops_the_run_cleanly(tmp_path, capsys, watchers, monkeypatch):
     observers = [*SCENE["observers"], {"type": "mcap", "every": 0.002},
                  {"type": "custom", "path": watchers, "every": 0.002}]  # fmt: skip
     scene = write_scene(tmp_path, observers=observers)
     out = tmp_path / "run"
     assert main(["run", str(scene), "--out", str(out), "--no-progress"]) == 5
     line = one_line(capsys.readouterr().err)
-    assert "observer Boom failed in on_sample: RuntimeError: boom at strain 0.012" in line
+    failure = "failed at strain 0.012 in observer Boom (on_sample): RuntimeError: boom at strain"
+    assert line.startswith(f"loopdem: run {failure} 0.012.") and "fix the observer" in line
     assert f"loopdem run --resume {out}" in line
     log = read_run(out / "run.mcap")
     assert log.complete and log.status == "failed"  # the log was closed, the status written
+    assert log.error.startswith(failure)
+    assert main(["info", str(out / "run.mcap")]) == 0
+    assert f"state     complete (run {failure}" in capsys.readouterr().out
     assert (out / "checkpoint.failed.npz").is_file() and (out / "checkpoint.npz").is_file()
     rows = np.genfromtxt(out / "rheology.csv", delimiter=",", names=True)
-    assert rows["strain"][-1] == pytest.approx(0.012)  # the failing sample was recorded
+    # every log ends at the failing sample: the CSV and the MCAP log alike
+    assert rows["strain"][-1] == pytest.approx(0.012) == log.strain[-1]
+    assert len(rows) == log.n_samples
+    # a resume that fails before the checkpoint writer starts leaves no stale failure state
+    import watchers_for_test
+
+    def broken_start(self, sim):
+        raise RuntimeError("cannot open its file")
+
+    monkeypatch.setattr(watchers_for_test.Boom, "on_start", broken_start)
+    assert main(["run", "--resume", str(out), "--no-progress"]) == 5
+    assert "in observer Boom (on_start): RuntimeError: cannot open" in capsys.readouterr().err
+    assert not (out / "checkpoint.failed.npz").exists()
+    assert "checkpoint.failed.npz" not in json.loads((out / "manifest.json").read_text())["files"]
 
 
 def test_set_takes_the_keys_of_sweep_files(tmp_path, capsys):

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import json
 import os
+import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 import yaml
 from helpers import small_contact_scene
 
-from framework.errors import ConfigError, LoopdemWarning
+from framework.errors import ConfigError, LoopdemWarning, WriteError
 from workflows.cli import main
 from workflows.run_folder import LOCK_NAME, MANIFEST_NAME, RunLock, RunManifest, live_holder
 from workflows.sweep.worker import run_point
@@ -35,17 +39,65 @@ def test_a_second_writer_is_refused_naming_the_holder(tmp_path):
     RunLock(tmp_path).acquire()  # free again (and this one is dropped with the object)
 
 
-def test_a_stale_lock_is_taken_over_with_a_warning(tmp_path):
-    # a lock file written by a process that died (its flock went with it)
+def dead_pid():
+    """The PID of a process that has ended."""
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)  # fmt: skip
-    stale = {"host": "elsewhere", "pid": int(dead.stdout), "started": "yesterday"}
+    return int(dead.stdout)
+
+
+def test_a_stale_lock_is_taken_over_with_a_warning(tmp_path):
+    # a lock file written on this host by a process that died (its flock went with it)
+    stale = {"host": socket.gethostname(), "pid": dead_pid(), "started": "yesterday"}
     (tmp_path / LOCK_NAME).write_text(json.dumps(stale))
     with pytest.warns(LoopdemWarning, match=rf"took over the lock left by PID {stale['pid']}"):
         lock = RunLock(tmp_path)
         lock.acquire()
     assert json.loads((tmp_path / LOCK_NAME).read_text())["pid"] == os.getpid()
     lock.release()
+
+
+def test_a_lock_left_on_another_host_is_taken_over_only_with_break_lock(tmp_path):
+    # this host cannot see whether a process elsewhere still runs: the message says how
+    stale = {"host": "elsewhere", "pid": dead_pid(), "started": "2024-05-01T10:00:00"}
+    (tmp_path / LOCK_NAME).write_text(json.dumps(stale))
+    with pytest.raises(ConfigError, match=r"PID \d+ on host elsewhere \(since 2024-05-01T10:00:00"
+                       r"\).*on another host.*--break-lock"):  # fmt: skip
+        RunLock(tmp_path, kind="sweep").acquire()
+    assert json.loads((tmp_path / LOCK_NAME).read_text()) == stale  # left as it was
+    with pytest.warns(LoopdemWarning, match="took over the lock left by .* as --break-lock asked"):
+        lock = RunLock(tmp_path, break_lock=True)
+        lock.acquire()
+    lock.release()
+
+
+def test_a_holder_between_its_lock_and_its_record_is_still_named(tmp_path):
+    # the holder has the flock but has not written its record yet: "PID ?" was printed
+    holder = os.open(tmp_path / LOCK_NAME, os.O_RDWR | os.O_CREAT)
+    fcntl.flock(holder, fcntl.LOCK_EX)
+    writer = threading.Timer(0.3, os.write, (holder, json.dumps(
+        {"host": "h1", "pid": 4242, "started": "now"}).encode()))  # fmt: skip
+    writer.start()
+    try:
+        with pytest.raises(ConfigError, match="being written by PID 4242 on host h1"):
+            RunLock(tmp_path).acquire()
+    finally:
+        writer.join()
+        os.close(holder)
+
+
+def test_a_start_that_cannot_write_its_lock_leaves_no_lock_file(tmp_path, monkeypatch):
+    real_write = os.write
+
+    def full(descriptor, data):
+        if os.fstat(descriptor).st_ino == os.stat(tmp_path / LOCK_NAME).st_ino:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(descriptor, data)
+
+    monkeypatch.setattr(os, "write", full)
+    with pytest.raises(WriteError, match=r"cannot write into .*: no space left on the device"):
+        RunLock(tmp_path).acquire()
+    assert not (tmp_path / LOCK_NAME).exists()
 
 
 def test_two_runs_into_one_folder(tmp_path, capsys):

@@ -31,7 +31,7 @@ from typing import Any
 
 from framework.config import SceneConfig, dump_scene, load_scene
 from framework.dotted_keys import check_key
-from framework.errors import ConfigError, LoopdemError, ObserverError
+from framework.errors import ConfigError, LoopdemError, ObserverError, WriteError
 from framework.safe_yaml import parse_yaml_text
 from workflows.exit_codes import (
     EXIT_BAD_INPUT,
@@ -68,12 +68,19 @@ def command_run(args: argparse.Namespace) -> int:
 
     walltime = parse_walltime(args.walltime) if args.walltime else None
     if args.resume:
-        if args.scene or args.set or args.strain is not None or args.live:
+        if args.scene or args.set or args.live:
             raise ConfigError(
                 "--resume DIR continues the run in DIR with its own scene; give no scene "
-                "file, --set, --strain or --live with it"
+                "file, --set or --live with it (--strain S extends it to strain S)"
             )
-        return resume_run(Path(args.resume), not args.no_progress, walltime, args.force)
+        return resume_run(
+            Path(args.resume),
+            not args.no_progress,
+            walltime,
+            args.force,
+            args.break_lock,
+            args.strain,
+        )
     if not args.scene:
         raise ConfigError("loopdem run needs a scene file (or --resume DIR)")
     scene = load_scene(
@@ -82,7 +89,9 @@ def command_run(args: argparse.Namespace) -> int:
     if args.live:
         scene = _streaming(scene)
     out = Path(args.out) if args.out else Path("runs") / scene.name
-    return run_scene(scene, out, args.overwrite, not args.no_progress, walltime, args.force)
+    return run_scene(
+        scene, out, args.overwrite, not args.no_progress, walltime, args.force, args.break_lock
+    )
 
 
 def _streaming(scene: SceneConfig) -> SceneConfig:
@@ -114,7 +123,10 @@ def command_info(args: argparse.Namespace) -> int:
     size = sum(p.stat().st_size for p in (run_segments(path) if path.is_dir() else [path]))
     print(f"file      {path} ({size / 1e6:.3g} MB)")
     if run.complete:
-        print(f"state     complete (run {run.status or 'status unknown'})")
+        ended = run.status or "status unknown"
+        if run.status == "failed" and run.error:  # "failed at strain X in observer NAME: ..."
+            ended = run.error if run.error.startswith("failed") else f"failed: {run.error}"
+        print(f"state     complete (run {ended})")
     else:
         print(f"state     recovered: the writer did not finish the file ({run.problem})")
         if run.dropped_samples:
@@ -260,6 +272,8 @@ def command_sweep(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             progress_interval=args.progress_interval,
             point_walltime=_point_walltime(args.point_walltime),
+            break_lock=args.break_lock,
+            dashboard=args.dashboard,
         )
     except SweepTerminated:
         print(
@@ -307,6 +321,7 @@ def make_parser() -> argparse.ArgumentParser:
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="traceback")
     sub = parser.add_subparsers(dest="command", required=True)
     force_help = "run even when the memory estimate exceeds this machine's memory"
+    break_help = "take over the folder's lock left by a process on another host"
     run = sub.add_parser("run", help="run a scene, or resume one", parents=[common])
     run.add_argument("--force", action="store_true", help=force_help)
     run.add_argument("scene", nargs="?", help="scene YAML file")
@@ -314,7 +329,10 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--walltime", metavar="HH:MM:SS", help="stop, checkpoint and exit 75 after this long"
     )
-    run.add_argument("--strain", type=float, help="override run.strain")
+    run.add_argument(
+        "--strain", type=float, help="override run.strain (with --resume: extend the run to it)"
+    )
+    run.add_argument("--break-lock", action="store_true", help=break_help)
     run.add_argument("--out", help="output folder (default runs/<scene name>)")
     run.add_argument("--overwrite", action="store_true", help="reuse a non-empty output folder")
     run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scene key")
@@ -417,6 +435,10 @@ def make_parser() -> argparse.ArgumentParser:
         help="wall-clock limit per point; a point that reaches it is averaged over the strain "
         "it reached and marked truncated",
     )
+    sweep.add_argument("--break-lock", action="store_true", help=break_help)
+    sweep.add_argument(
+        "--dashboard", action="store_true", help="serve the local Dask cluster's dashboard"
+    )
     sweep.set_defaults(func=command_sweep)
     figures = sub.add_parser(
         "figures", help="draw the seed's figures from sweep results", parents=[common]
@@ -468,11 +490,11 @@ def _caused_by_interrupt(error: BaseException) -> bool:
     return False
 
 
-def _say(prefix: str, error: BaseException, debug: bool) -> None:
+def _say(prefix: str, error: BaseException, debug: bool, suffix: str = "") -> None:
     if debug:
         traceback.print_exception(error, file=sys.stderr)
     text = " ".join(str(error).split()) or type(error).__name__
-    print(f"loopdem: {prefix}{text}", file=sys.stderr)
+    print(f"loopdem: {prefix}{text}{suffix}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -495,6 +517,9 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as error:
             _say("error: ", error, debug)
             return EXIT_BAD_INPUT
+        except WriteError as error:
+            _say("error: ", error, debug, f"; {error.fix}")
+            return EXIT_IO
         except ObserverError as error:
             _say("run stopped: ", error, debug)
             return EXIT_OBSERVER

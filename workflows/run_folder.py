@@ -1,19 +1,24 @@
 """One writer per run folder: the folder lock and the manifest of the files a run wrote.
 
-:class:`RunLock` is an exclusive lock on a run folder (``.loopdem.lock``, held
-with ``flock`` for as long as the run lives; the file names the holder: host,
-PID, start time and command). A second writer is refused with an error naming
-the holder. The kernel drops the lock when its process dies however it dies,
-so a lock file left by a killed run is stale: the next writer takes it over and
-warns, naming the dead holder. On a file system without ``flock`` the holder's
-PID is checked instead (on the same host). ``loopdem run``, ``--resume`` and
-every sweep point hold it.
+:class:`RunLock` is an exclusive lock on a run folder, or a sweep's output folder
+(``.loopdem.lock``, held with ``flock`` for as long as the run or sweep lives; the
+file names the holder: host, PID, start time and command). A second writer is
+refused at once with an error naming the holder. The kernel drops the lock when its
+process dies however it dies, so a lock file left by a killed run on this host is
+stale: the next writer takes it over and warns, naming the dead holder. A lock file
+left by a process on another host is not taken over (this host cannot see whether
+it still runs: the file systems that share a folder between hosts do not all pass
+``flock`` on) unless the command is given ``--break-lock``. On a file system without
+``flock`` the holder's PID is checked instead (on the same host). ``loopdem run``,
+``--resume``, ``loopdem sweep`` (its ``--out``) and every sweep point hold it. A start
+that fails (the lock file cannot be written) leaves no lock file.
 
 :class:`RunManifest` (``manifest.json``) lists the files a run wrote into its
 folder (its own and its resumes'): the resolved scene, the files its built-in
 observers name, and anything new in the folder at each checkpoint and at the
-end. ``--overwrite`` removes exactly those files and leaves everything else;
-the summary of a run lists them.
+end. Its ``files`` are the ones that exist when it is saved; the files a running
+run may still write are under ``expected``. ``--overwrite`` removes exactly those
+files and leaves everything else; the summary of a run lists them.
 """
 
 from __future__ import annotations
@@ -31,13 +36,14 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from framework.atomic_files import atomic_write_text, write_failure
 from framework.config import SceneConfig
 from framework.errors import ConfigError, LoopdemWarning
 
 LOCK_NAME = ".loopdem.lock"
 MANIFEST_NAME = "manifest.json"
 #: bookkeeping files of the folder itself (never listed as a run's output)
-FOLDER_FILES = frozenset({LOCK_NAME, MANIFEST_NAME, f".{MANIFEST_NAME}.tmp"})
+FOLDER_FILES = frozenset({LOCK_NAME, MANIFEST_NAME})
 
 
 def describe_holder(info: dict[str, Any]) -> str:
@@ -70,12 +76,17 @@ def _read_info(descriptor: int) -> dict[str, Any]:
 
 
 class RunLock:
-    """An exclusive lock on a run folder (module docstring); a context manager.
+    """An exclusive lock on a run or sweep folder (module docstring); a context manager.
 
     Parameters
     ----------
     folder : str or Path
-        The run folder (it must exist when the lock is acquired).
+        The folder (it must exist when the lock is acquired).
+    kind : str
+        What the folder is, for the messages: ``"run"`` or ``"sweep"``.
+    break_lock : bool
+        Take over a lock left on another host too (``--break-lock``), whose holder
+        this host cannot see to be gone.
 
     Examples
     --------
@@ -85,9 +96,11 @@ class RunLock:
     True
     """
 
-    def __init__(self, folder: str | Path) -> None:
+    def __init__(self, folder: str | Path, kind: str = "run", break_lock: bool = False) -> None:
         self.folder = Path(folder)
         self.path = self.folder / LOCK_NAME
+        self.kind = kind
+        self.break_lock = break_lock
         self._descriptor: int | None = None
 
     @property
@@ -98,56 +111,81 @@ class RunLock:
     def acquire(self) -> None:
         """Take the lock; take over a stale one with a warning.
 
+        A lock file that names a process of this host the kernel no longer sees
+        holding it is stale. One that names another host is taken over only with
+        ``break_lock``: its holder may be alive where this host cannot see it.
+
         Raises
         ------
         ConfigError
-            When another live process holds it (the message names it).
+            When another live process holds it, or a process on another host left it
+            (the message names the holder, and ``--break-lock`` for the latter).
+        WriteError
+            When the lock file cannot be written (no lock file is left behind).
         """
         while True:
             descriptor = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            locked = False
             try:
                 locked = self._flock(descriptor)
                 if not locked:
-                    holder = _read_info(descriptor)
                     raise ConfigError(
-                        f"run folder {str(self.folder)!r} is being written by "
-                        f"{describe_holder(holder)}; wait for that run to end, stop it, or "
-                        "choose another --out"
+                        f"{self.kind} folder {str(self.folder)!r} is being written by "
+                        f"{describe_holder(_holder_info(descriptor))}; wait for that "
+                        f"{self.kind} to end, stop it, or choose another --out"
                     )
-                try:
-                    current = os.stat(self.path)
-                except FileNotFoundError:
-                    current = None
-                opened = os.fstat(descriptor)
-                if current is None or (current.st_ino, current.st_dev) != (
-                    opened.st_ino,
-                    opened.st_dev,
-                ):
+                if not _same_file(descriptor, self.path):
                     os.close(descriptor)  # the holder removed the file meanwhile: retry
                     continue
+                previous = _read_info(descriptor)
+                self._check_foreign(previous)
+                self._write_info(descriptor)
             except BaseException:
-                os.close(descriptor)
+                if locked:  # a failed start leaves no empty lock file
+                    _drop_empty(descriptor, self.path)
+                else:
+                    os.close(descriptor)
                 raise
             break
-        previous = _read_info(descriptor)
         if previous:
+            elsewhere = previous.get("host") != socket.gethostname()
             warnings.warn(
-                f"{self.folder}: took over the lock left by {describe_holder(previous)}, which "
-                "is no longer running",
+                f"{self.folder}: took over the lock left by {describe_holder(previous)}, "
+                + ("as --break-lock asked" if elsewhere else "which is no longer running"),
                 LoopdemWarning,
                 stacklevel=2,
             )
+        self._descriptor = descriptor
+
+    def _check_foreign(self, previous: dict[str, Any]) -> None:
+        """Refuse a lock left on another host unless ``break_lock``."""
+        host = previous.get("host")
+        if self.break_lock or not previous or host in (None, "?", socket.gethostname()):
+            return
+        raise ConfigError(
+            f"{self.kind} folder {str(self.folder)!r} holds the lock of "
+            f"{describe_holder(previous)}, on another host, where this one cannot see whether "
+            f"it still runs; if that {self.kind} is no longer running, take the folder over "
+            "by giving the same command with --break-lock"
+        )
+
+    def _write_info(self, descriptor: int) -> None:
+        """Name this process in the lock file (a failed write raises :class:`WriteError`)."""
         info = {
             "host": socket.gethostname(),
             "pid": os.getpid(),
             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "command": " ".join(["loopdem", *sys.argv[1:]])[:300],
         }
-        os.ftruncate(descriptor, 0)
-        os.lseek(descriptor, 0, os.SEEK_SET)
-        os.write(descriptor, (json.dumps(info) + "\n").encode())
-        os.fsync(descriptor)
-        self._descriptor = descriptor
+        try:
+            os.ftruncate(descriptor, 0)
+            os.lseek(descriptor, 0, os.SEEK_SET)
+            os.write(descriptor, (json.dumps(info) + "\n").encode())
+            os.fsync(descriptor)
+        except OSError as error:
+            if error.filename is None:
+                error.filename = str(self.path)
+            raise write_failure(self.folder, error) from error
 
     def _flock(self, descriptor: int) -> bool:
         """Lock the open file; False when another process holds it."""
@@ -171,9 +209,7 @@ class RunLock:
             return
         descriptor, self._descriptor = self._descriptor, None
         try:
-            opened = os.fstat(descriptor)
-            current = os.stat(self.path)
-            if (current.st_ino, current.st_dev) == (opened.st_ino, opened.st_dev):
+            if _same_file(descriptor, self.path):
                 os.unlink(self.path)  # before unlocking: a waiting writer then retries
         except OSError:
             pass
@@ -186,6 +222,37 @@ class RunLock:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
+
+
+def _same_file(descriptor: int, path: Path) -> bool:
+    """Whether ``path`` is still the file open as ``descriptor``."""
+    try:
+        current = os.stat(path)
+    except FileNotFoundError:
+        return False
+    opened = os.fstat(descriptor)
+    return (current.st_ino, current.st_dev) == (opened.st_ino, opened.st_dev)
+
+
+def _drop_empty(descriptor: int, path: Path) -> None:
+    """Close a lock taken but not kept; remove its file when it names nobody (a failed start)."""
+    try:
+        if os.fstat(descriptor).st_size == 0 and _same_file(descriptor, path):
+            os.unlink(path)
+    except OSError:
+        pass
+    finally:
+        os.close(descriptor)
+
+
+def _holder_info(descriptor: int, patience: float = 2.0) -> dict[str, Any]:
+    """The holder's record; waits up to ``patience`` s for a holder that is writing it."""
+    deadline = time.monotonic() + patience
+    info = _read_info(descriptor)
+    while not info and time.monotonic() < deadline:
+        time.sleep(0.02)  # between its flock and its write
+        info = _read_info(descriptor)
+    return info
 
 
 def live_holder(folder: str | Path) -> dict[str, Any] | None:
@@ -238,7 +305,7 @@ class RunManifest:
         path = Path(folder) / MANIFEST_NAME
         try:
             data = json.loads(path.read_text())
-            files = data["files"]
+            files = data["files"] + data.get("expected", [])
         except (OSError, ValueError, KeyError, TypeError):
             return None
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
@@ -247,7 +314,8 @@ class RunManifest:
         return cls(folder, files, provenance if isinstance(provenance, dict) else None)
 
     def _listing(self) -> set[str]:
-        return {p.name for p in self.folder.iterdir()} - FOLDER_FILES
+        names = {p.name for p in self.folder.iterdir()} - FOLDER_FILES
+        return {n for n in names if not (n.startswith(".") and n.endswith(".tmp"))}
 
     def start(self, expected: Iterable[str]) -> None:
         """Note the folder's contents now (not this run's) and list ``expected`` files."""
@@ -255,14 +323,20 @@ class RunManifest:
         self.add(expected)
 
     def add(self, names: Iterable[str]) -> None:
-        """List more files and save the manifest atomically."""
+        """List more files and save the manifest atomically.
+
+        The saved ``files`` are those that exist; the others are ``expected``.
+        """
         self.files = sorted((set(self.files) | set(names)) - FOLDER_FILES)
-        temporary = self.folder / f".{MANIFEST_NAME}.tmp"
-        record: dict[str, Any] = {"format": "loopdem.manifest", "files": self.files}
+        existing = self.existing()
+        record: dict[str, Any] = {
+            "format": "loopdem.manifest",
+            "files": existing,
+            "expected": [name for name in self.files if name not in existing],
+        }
         if self.provenance is not None:
             record["run"] = self.provenance
-        temporary.write_text(json.dumps(record, indent=1) + "\n")
-        os.replace(temporary, self.path)
+        atomic_write_text(self.path, json.dumps(record, indent=1) + "\n")
 
     def update(self) -> None:
         """List every file that appeared in the folder since :meth:`start`."""

@@ -19,6 +19,7 @@ Exit codes: :mod:`workflows.exit_codes`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -26,11 +27,13 @@ import signal
 import sys
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from framework.atomic_files import atomic_write_text, write_cause, write_failure
 from framework.checkpoint import (
     CHECKPOINT_NAME,
     FAILED_NAME,
@@ -55,6 +58,7 @@ from workflows.exit_codes import (
     EXIT_UNDECIDED,
     EXIT_WALLTIME,
 )
+from workflows.extension import extend_scene
 from workflows.memory_estimate import check_memory, particle_count
 from workflows.progress import RunProgress
 from workflows.run_folder import (
@@ -226,9 +230,7 @@ def _remove_previous_run(directory: Path) -> None:
 
 
 def _write_scene(directory: Path, scene: SceneConfig) -> None:
-    temporary = directory / f".{SCENE_FILE}.tmp"
-    temporary.write_text(dump_scene(scene))
-    os.replace(temporary, directory / SCENE_FILE)
+    atomic_write_text(directory / SCENE_FILE, dump_scene(scene))
 
 
 def run_scene(
@@ -238,6 +240,7 @@ def run_scene(
     progress: bool = True,
     walltime: float | None = None,
     force: bool = False,
+    break_lock: bool = False,
 ) -> int:
     """Check, build and run a scene into ``out``; return the exit code.
 
@@ -256,11 +259,18 @@ def run_scene(
         Wall-clock limit [s]; the run stops there with exit code 75.
     force : bool
         Run even when the memory estimate exceeds the machine's memory.
+    break_lock : bool
+        Take over a lock that a run on another host left in ``out``.
+
+    Raises
+    ------
+    WriteError
+        When the folder cannot be written (exit code 74).
     """
     check_output_folder(out, overwrite)
     sim = prepare_run(scene, out, force)  # every input error is raised here, before any file
     _create_output_folder(out)
-    with RunLock(out):
+    with RunLock(out, break_lock=break_lock), _writing(out):
         if overwrite:
             _remove_previous_run(out)
         manifest = RunManifest(out, provenance=run_provenance(scene))
@@ -270,30 +280,58 @@ def run_scene(
         return _execute(sim, scene, manifest, scene.run.strain, progress, walltime)
 
 
+@contextlib.contextmanager
+def _writing(folder: Path) -> Iterator[None]:
+    """Turn a failed write (a full disk, read-only, a quota) into a :class:`WriteError`."""
+    try:
+        yield
+    except OSError as error:
+        if isinstance(error, FileNotFoundError):
+            raise
+        raise write_failure(folder, error) from error
+
+
 def resume_run(
-    directory: Path, progress: bool = True, walltime: float | None = None, force: bool = False
+    directory: Path,
+    progress: bool = True,
+    walltime: float | None = None,
+    force: bool = False,
+    break_lock: bool = False,
+    strain: float | None = None,
 ) -> int:
     """Continue the run in ``directory`` from its latest intact checkpoint to the scene's end.
 
     A folder without a checkpoint (killed before its first) starts again from its
     scene, with a warning; a damaged ``checkpoint.npz`` falls back to
-    ``checkpoint.prev.npz`` with a warning.
+    ``checkpoint.prev.npz`` with a warning. A ``checkpoint.failed.npz`` of an earlier
+    failure is removed (this resume replaces what it recorded).
+
+    With ``strain`` the run goes on to that end strain instead: a finished run is
+    extended (its scene's ``run.strain`` becomes ``strain``), an interrupted one runs
+    to the new end. Where the old end lies on the sample grid the result is
+    bit-identical to a fresh run to ``strain``; otherwise the message says where it
+    differs (:func:`workflows.extension.extend_scene`). A jammed run is not extended.
     """
     if not directory.is_dir():
         raise ConfigError(f"run folder {str(directory)!r} does not exist")
     if not (directory / SCENE_FILE).is_file():
         raise ConfigError(f"{str(directory)!r} is not a loopdem run folder (no {SCENE_FILE})")
-    with RunLock(directory):
+    with RunLock(directory, break_lock=break_lock), _writing(directory):
         scene = load_scene(directory / SCENE_FILE)
         remove_stale_temporaries(directory)
         checkpoint = find_checkpoint(directory)
         if checkpoint is not None and checkpoint.header.get("status") == "jammed":
+            extend = f" and is not extended to strain {strain:.6g}" if strain is not None else ""
             print(
-                f"loopdem: {directory} ended jammed at strain {checkpoint.strain:.6g}; nothing "
-                "to resume (raise run.jam_viscosity in a new run to push on)"
+                f"loopdem: {directory} ended jammed at strain {checkpoint.strain:.6g}{extend}; "
+                "nothing to resume (raise run.jam_viscosity in a new run to push on)"
             )
             return EXIT_JAMMED
+        note = None
+        if strain is not None:
+            scene, note = extend_scene(scene, checkpoint, strain)
         sim = prepare_run(scene, directory, force)
+        (directory / FAILED_NAME).unlink(missing_ok=True)
         manifest = RunManifest.load(directory) or RunManifest(directory, [SCENE_FILE])
         manifest.provenance = run_provenance(scene)
         if checkpoint is None:
@@ -304,9 +342,10 @@ def resume_run(
                 stacklevel=2,
             )
             manifest.start(expected_files(scene))
+            _write_scene(directory, scene)
             print(f"loopdem: running {scene.name!r} again from its start -> {directory}")
             return _execute(sim, scene, manifest, scene.run.strain, progress, walltime)
-        restore(sim, checkpoint)
+        restore(sim, checkpoint, new_end=strain is not None)
         manifest.start(expected_files(scene))
         strain_left = None if scene.run.strain is None else scene.run.strain - checkpoint.strain
         time_left = (
@@ -319,6 +358,9 @@ def resume_run(
                 f"loopdem: {directory} is complete (strain {checkpoint.strain:.6g}); nothing to do"
             )
             return 0
+        if strain is not None:
+            _write_scene(directory, scene)
+            print(f"loopdem: {note}")
         print(
             f"loopdem: resuming {scene.name!r} at step {checkpoint.step}, strain "
             f"{checkpoint.strain:.6g} -> {directory}"
@@ -354,6 +396,7 @@ def _execute(
             handle_signals=True,
         )
     except RunInterrupted as stop:
+        _save_manifest(manifest)
         print(
             f"loopdem: stopped at step {sim.state.step}, strain {sim.state.strain:.6g} "
             f"({stop}); a checkpoint is in {out}. Resume with: loopdem run --resume {out}"
@@ -364,15 +407,27 @@ def _execute(
             return EXIT_SIGTERM
         return EXIT_WALLTIME
     except ObserverError as error:
+        _save_manifest(manifest)
+        written = write_cause(error)
+        if written is not None:
+            failure = write_failure(out, written)
+            print(
+                f"loopdem: run stopped at strain {sim.state.strain:.6g}: {failure}. What was "
+                "written before is intact (the checkpoints, the logs up to their last whole "
+                f"sample); {failure.fix}, then loopdem run --resume {out}",
+                file=sys.stderr,
+            )
+            return EXIT_IO
         print(
-            f"loopdem: run stopped at strain {sim.state.strain:.6g}: {error}. The logs are "
-            f"closed and the last periodic checkpoint is in {out}: fix the observer, then "
-            f"loopdem run --resume {out}",
+            f"loopdem: run {error}. Every log ends at that sample and the last periodic "
+            f"checkpoint is in {out}: fix the observer, then loopdem run --resume {out}",
             file=sys.stderr,
         )
-        return EXIT_IO if isinstance(error.__cause__, OSError) else EXIT_OBSERVER
-    finally:
-        manifest.update()
+        return EXIT_OBSERVER
+    except BaseException:
+        _save_manifest(manifest)
+        raise
+    manifest.update()
     for line in summary_lines(
         sim, scene, time.perf_counter() - started, sim.state.step - steps_before
     ):
@@ -385,6 +440,12 @@ def _execute(
         print(f"loopdem: {summary.error} (exit code {EXIT_UNDECIDED})")
         return EXIT_UNDECIDED
     return 0
+
+
+def _save_manifest(manifest: RunManifest) -> None:
+    """List the files of a run that stopped; a manifest that cannot be saved stays as it was."""
+    with contextlib.suppress(OSError):  # the run's own error is the one reported
+        manifest.update()
 
 
 def summary_lines(sim: Simulation, scene: SceneConfig | None, wall: float, steps: int) -> list[str]:

@@ -27,6 +27,7 @@ from framework.errors import ConfigError
 from framework.json_data import jsonable
 from framework.scene_hash import point_hash
 from workflows.progress import format_duration
+from workflows.run_folder import RunLock
 from workflows.sweep import store as sweep_store
 from workflows.sweep.points import SweepPoint, expand
 from workflows.sweep.spec import SweepConfig, load_sweep
@@ -214,9 +215,15 @@ def solver_thread_environment(workers: int) -> dict[str, str]:
 
 
 def _connect(
-    client: Client | str | None, workers: int | None, stream: IO[str] | None
+    client: Client | str | None,
+    workers: int | None,
+    stream: IO[str] | None,
+    dashboard: bool = False,
 ) -> tuple[Client, Any]:
-    """A Dask client: the given one, one connected to an address, or an embedded cluster."""
+    """A Dask client: the given one, one connected to an address, or an embedded cluster.
+
+    The embedded cluster serves no dashboard unless ``dashboard`` (``--dashboard``).
+    """
     from distributed import Client, LocalCluster
 
     if isinstance(client, Client):
@@ -239,11 +246,13 @@ def _connect(
             n_workers=count,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":8787" if dashboard else None,
             env=solver_thread_environment(count),
         )
     if stream is not None:
         print(f"loopdem sweep: local Dask cluster with {count} worker process(es)", file=stream)
+        if dashboard:
+            print(f"loopdem sweep: dashboard at {cluster.dashboard_link}", file=stream)
     return Client(cluster), cluster
 
 
@@ -256,6 +265,8 @@ def run_sweep(
     progress_interval: float = 30.0,
     stream: IO[str] | None = None,
     point_walltime: float | None = None,
+    break_lock: bool = False,
+    dashboard: bool = False,
 ) -> SweepResult:
     """Run every point of a sweep that is not finished yet, then write the results table.
 
@@ -283,6 +294,10 @@ def run_sweep(
         Wall-clock limit of each point [s]. A point that reaches it stops, is
         averaged over the strain it reached and marked ``truncated`` in the
         table; a later run with a higher limit (or none) runs it again.
+    break_lock : bool
+        Take over a lock of ``out_dir`` that a sweep on another host left.
+    dashboard : bool
+        Serve the embedded cluster's Dask dashboard (off by default: no port taken).
 
     Returns
     -------
@@ -298,7 +313,29 @@ def run_sweep(
         folder = None
     points = expand(sweep, folder)
     out = Path(out_dir)
-    (out / "points").mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    with RunLock(out, kind="sweep", break_lock=break_lock):  # one sweep per output folder
+        return _run_locked(
+            sweep, points, out, client, workers, progress, progress_interval, stream,
+            point_walltime, dashboard, started,
+        )  # fmt: skip
+
+
+def _run_locked(
+    sweep: SweepConfig,
+    points: Sequence[SweepPoint],
+    out: Path,
+    client: Client | str | None,
+    workers: int | None,
+    progress: bool,
+    progress_interval: float,
+    stream: IO[str] | None,
+    point_walltime: float | None,
+    dashboard: bool,
+    started: float,
+) -> SweepResult:
+    """:func:`run_sweep` once it holds its output folder."""
+    (out / "points").mkdir(exist_ok=True)
     stream = (stream or sys.stdout) if progress else None
     _write_sweep_record(out, sweep, points)
     result = SweepResult(out)
@@ -366,6 +403,7 @@ def run_sweep(
                 result,
                 partial_table,
                 point_walltime,
+                dashboard,
             )
         finally:  # also when interrupted: the stopped points' checkpoints go to the store
             _save_progress(sweep, pending, out, rows)
@@ -399,10 +437,11 @@ def _run_pending(
     result: SweepResult,
     on_row: Callable[[], None],
     walltime: float | None,
+    dashboard: bool = False,
 ) -> None:
     from distributed import Event, wait
 
-    dask_client, cluster = _connect(client, workers, stream)
+    dask_client, cluster = _connect(client, workers, stream, dashboard)
     topic = f"loopdem-sweep-{sweep.name}-{time.time_ns()}"
     cancel = Event(f"{topic}-cancel", client=dask_client)
     display = _Progress(pending, len(pending), interval, stream)

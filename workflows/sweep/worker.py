@@ -15,11 +15,12 @@ import traceback
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from analysis.loops import decompose
+from framework.atomic_files import atomic_write_text
 from framework.checkpoint import CHECKPOINT_NAME, Checkpoint, find_checkpoint, restore
 from framework.config import SceneConfig, dump_scene, parse_scene
 from framework.errors import ConfigError, RunInterrupted
@@ -35,10 +36,6 @@ from workflows.run_folder import LOCK_NAME, RunLock, loopdem_version
 from workflows.runner import attach_checkpoints
 from workflows.sweep import store as sweep_store
 from workflows.sweep.table import mark_jammed, mark_undecided, point_row, row_from_records
-
-if TYPE_CHECKING:
-    pass
-
 
 #: Marker file of a finished point (written last).
 DONE_FILE = "done.json"
@@ -199,9 +196,7 @@ def _final_snapshot(sim: Any, scene: SceneConfig) -> dict[str, np.ndarray]:
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
     """Write strict JSON (NaN and infinities as null) atomically."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
-    temporary.replace(path)
+    atomic_write_text(path, json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
 
 
 def _checkpoint_to_resume(folder: Path, scene: SceneConfig) -> Any:
@@ -292,7 +287,9 @@ def run_point(task: PointTask) -> dict[str, Any]:
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)
     scene = parse_scene(task.scene, f"point {task.point_id}")
-    lock = RunLock(folder)
+    # the sweep's lock on its output folder makes its driver the only one to run this
+    # point: a lock a killed worker left on another host is taken over
+    lock = RunLock(folder, kind="sweep point", break_lock=True)
     try:
         lock.acquire()
     except ConfigError as error:  # another task writes this point
