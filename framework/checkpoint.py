@@ -137,9 +137,11 @@ def write_checkpoint(
             os.link(target, link)
             os.replace(link, directory / PREVIOUS_NAME)
         os.replace(temporary, target)
-    except BaseException:  # a full disk: no temporary file stays, the old checkpoints do
+    except BaseException as error:  # a full disk: no temporary file stays, the old ones do
         temporary.unlink(missing_ok=True)
         link.unlink(missing_ok=True)
+        if isinstance(error, OSError) and error.filename is None:
+            error.filename = str(target)  # the message names the file being written
         raise
     descriptor = os.open(directory, os.O_RDONLY)
     try:
