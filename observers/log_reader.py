@@ -140,7 +140,7 @@ class RunLog:
 
     @property
     def error(self) -> str:
-        """Why the run stopped (``failed at strain 0.012 in observer Boom ...``); "" if it did not."""
+        """Why the run stopped (``failed at strain 0.012 in observer Boom ...``), or ""."""
         return self.metadata.get("run_end", {}).get("error", "")
 
     def sample(self, k: int) -> Sample:

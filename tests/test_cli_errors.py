@@ -301,3 +301,21 @@ def test_warnings_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("loopdem: warning: ") and "starting again from its scene" in err
     assert len(np.genfromtxt(out / "rheology.csv", delimiter=",", names=True)) == 10
+
+
+def test_help_is_plain_text(capsys):
+    for command in ([], ["run"], ["validate"], ["info"], ["sweep"], ["plot"], ["export"]):
+        with pytest.raises(SystemExit):
+            main([*command, "--help"])
+        text = capsys.readouterr().out
+        assert "``" not in text and text.strip(), command
+
+
+def test_a_size_ratio_above_10_warns_with_its_cost(tmp_path, capsys):
+    particles = {"n": 400, "area_fraction": 0.3, "size_ratio": 12.0}
+    assert main(["validate", str(write_scene(tmp_path, particles=particles))]) == 0
+    warning = one_line(capsys.readouterr().err)
+    assert warning.startswith("loopdem: warning: particles.size_ratio 12 is above 10: the")
+    assert "cost about 73x those at the default 1.4" in warning
+    assert main(["validate", str(write_scene(tmp_path))]) == 0
+    assert capsys.readouterr().err == ""

@@ -15,7 +15,7 @@ import yaml
 from helpers import small_contact_scene
 
 import workflows.sweep.driver as driver
-from workflows.cli import main
+from workflows.cli import main, make_parser
 from workflows.run_folder import LOCK_NAME
 from workflows.sweep.driver import run_sweep
 
@@ -70,3 +70,23 @@ def test_a_second_sweep_on_a_held_folder_is_refused_and_the_first_finishes(
     assert not result.failed and len(result.completed) == 2
     assert {row["status"] for row in result.rows} == {"completed"}
     assert not (out / LOCK_NAME).exists()
+
+
+def test_the_dask_dashboard_is_off_unless_asked_for(monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    made = []
+
+    class Cluster:
+        dashboard_link = "http://127.0.0.1:8787/status"
+
+        def __init__(self, **options):
+            made.append(options)
+
+    monkeypatch.setattr(distributed, "LocalCluster", Cluster)
+    monkeypatch.setattr(distributed, "Client", type("Client", (), {"__init__": lambda s, c: None}))
+    driver._connect(None, 1, None)
+    driver._connect(None, 1, None, dashboard=True)
+    assert [options["dashboard_address"] for options in made] == [None, ":8787"]
+    parser = make_parser()
+    assert not parser.parse_args(["sweep", "s.yaml"]).dashboard
+    assert parser.parse_args(["sweep", "s.yaml", "--dashboard"]).dashboard

@@ -313,7 +313,8 @@ def command_figures(args: argparse.Namespace) -> int:
 
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``loopdem``."""
-    parser = argparse.ArgumentParser(prog="loopdem", description=__doc__.splitlines()[0])
+    title = __doc__.splitlines()[0].replace("``", "")  # plain text: no reST markup in --help
+    parser = argparse.ArgumentParser(prog="loopdem", description=title)
     parser.add_argument(
         "--debug", action="store_true", help="show the traceback of an error (also after a command)"
     )

@@ -177,6 +177,7 @@ def prepare_run(scene: SceneConfig, out: Path | None = None, force: bool = False
     Simulation
         With its checkpoints attached (:func:`attach_checkpoints`).
     """
+    warn_size_ratio(scene)
     with deferred_interrupt():  # Ctrl-C stops the build at the next kernel boundary
         estimate = check_memory(scene, force)
         count = particle_count(scene)
@@ -190,6 +191,30 @@ def prepare_run(scene: SceneConfig, out: Path | None = None, force: bool = False
         sim = build_simulation(scene, out)
         attach_checkpoints(sim, scene)
     return sim
+
+
+#: largest size ratio run without a word about its cost
+COSTLY_SIZE_RATIO = 10.0
+
+
+def warn_size_ratio(scene: SceneConfig) -> None:
+    """Warn about a packing's size ratio above :data:`COSTLY_SIZE_RATIO`, with its cost.
+
+    The neighbour cells are at least as wide as the largest disk's reach, so each
+    holds about ``size_ratio**2`` small disks: the neighbour search and the pair
+    checks of a step cost about ``(size_ratio / 1.4)**2`` times the default's.
+    """
+    ratio = scene.particles.size_ratio
+    if scene.particles.file is not None or ratio <= COSTLY_SIZE_RATIO:
+        return
+    warnings.warn(
+        f"particles.size_ratio {ratio:g} is above {COSTLY_SIZE_RATIO:g}: the neighbour cells "
+        f"are as wide as the large disks, so each holds about {ratio**2:.0f} small ones, and "
+        f"the neighbour search and pair checks of every step cost about "
+        f"{(ratio / 1.4) ** 2:.0f}x those at the default 1.4; the seed's scenes use 1.4",
+        LoopdemWarning,
+        stacklevel=2,
+    )
 
 
 def expected_files(scene: SceneConfig) -> list[str]:
