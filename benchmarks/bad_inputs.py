@@ -6,7 +6,8 @@ the first line it printed on stderr, the files it left and whether that is what
 the documentation promises (``workflows/exit_codes.py``: bad input exits 2 with one
 line naming a key or a file and leaves no run folder; a fault stops cleanly).
 Another loopdem tree can be tried with ``PYTHONPATH=/path/to/tree``. The cases
-take about 5 minutes on 2 cores.
+take about 6 minutes on 2 cores; CI's slow tier runs them
+(``tests/test_bad_inputs.py``) and ``docs/guide/benchmarks.md`` shows the table.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import argparse
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -223,6 +225,144 @@ def overwrite_leftovers(folder: Path) -> Outcome:
     return Outcome(result.returncode, wrote[0] if wrote else "", listing(folder / "out"), bool(ok))
 
 
+def sweep_yaml(folder: Path, strain: float) -> Path:
+    """A two-point sweep of the catalogue's scene to ``strain``."""
+    path = folder / "sweep.yaml"
+    data = {
+        "name": "s",
+        "scene": {**SCENE, "run": {"strain": strain}},
+        "grid": {"control.stress": [1.0, 3.0]},
+        "analysis": {"transient": 0.01, "blocks": 2},
+    }
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def two_sweeps(folder: Path) -> Outcome:
+    """A second sweep on the --out of a live one: refused at once naming it; the first unharmed."""
+    sweep = sweep_yaml(folder, 50.0)
+    first = subprocess.Popen(
+        command("sweep", str(sweep), "--out", "out", "--no-progress"),
+        preexec_fn=default_sigint,
+        cwd=folder,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        rows = folder / "out" / "points"
+        while not list(rows.glob("*/rheology.csv")) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        started = time.monotonic()
+        second = run(folder, "sweep", str(sweep), "--out", "out", "--no-progress")
+        seconds = time.monotonic() - started
+        alive = first.poll() is None
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.wait(timeout=120)
+    ok = second.returncode == 2 and f"PID {first.pid} on host" in second.stderr and alive
+    line = f"{first_line(second.stderr)} ({seconds:.1f} s; the first still running: {alive})"
+    return Outcome(second.returncode, line, listing(folder / "out"), ok)
+
+
+def foreign_lock(*args: str) -> Callable[[Path], Outcome]:
+    """A lock left in the folder by a process on another host: refused, naming --break-lock."""
+
+    def case(folder: Path) -> Outcome:
+        scene = scene_file(folder)
+        sweep = sweep_yaml(folder, 0.02)
+        if "--resume" in args:  # a run folder to resume
+            run(folder, "run", str(scene), "--out", "out", "--no-progress", "--walltime", "1")
+        (folder / "out").mkdir(exist_ok=True)
+        stale = {"host": "elsewhere", "pid": 4242, "started": "2024-05-01T10:00:00"}
+        (folder / "out" / ".loopdem.lock").write_text(json.dumps(stale))
+        given = [str(scene) if a == "SCENE" else str(sweep) if a == "SWEEP" else a for a in args]
+        result = run(folder, *given)
+        ok = result.returncode == 2 and "--break-lock" in result.stderr
+        return Outcome(result.returncode, first_line(result.stderr), listing(folder / "out"), ok)
+
+    return case
+
+
+def killed_sweep_lock(folder: Path) -> Outcome:
+    """A lock left by a killed sweep on this host: taken over with a message."""
+    (folder / "out").mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    stale = {"host": socket.gethostname(), "pid": int(dead.stdout), "started": "yesterday"}
+    (folder / "out" / ".loopdem.lock").write_text(json.dumps(stale))
+    result = run(folder, "sweep", str(sweep_yaml(folder, 0.02)), "--out", "out", "--no-progress")
+    ok = result.returncode == 0 and "took over the lock" in result.stderr
+    line = next(
+        (x for x in result.stderr.splitlines() if "took over" in x), first_line(result.stderr)
+    )
+    return Outcome(result.returncode, line[:150], listing(folder / "out"), ok)
+
+
+FULL_DISK = """import errno, sys
+import numpy as np
+real, calls = np.savez, []
+def savez(handle, **arrays):
+    calls.append(1)
+    if len(calls) < 3:
+        return real(handle, **arrays)
+    handle.write(b"PK half a checkpoint")
+    raise OSError(errno.ENOSPC, "No space left on device")
+np.savez = savez
+from workflows.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def full_disk(folder: Path) -> Outcome:
+    """The disk fills at the third checkpoint (ENOSPC injected into the writer)."""
+    (folder / "full_disk.py").write_text(FULL_DISK)
+    observers = [*SCENE["observers"], {"type": "mcap", "every": 0.005}]
+    scene = scene_file(folder, observers=observers)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.environ.get("PYTHONPATH")])))
+    result = subprocess.run(
+        [sys.executable, "full_disk.py", "run", str(scene), "--out", "out", "--no-progress"],
+        cwd=folder, capture_output=True, text=True, timeout=300, env=env,
+    )  # fmt: skip
+    out = folder / "out"
+    listed = json.loads((out / "manifest.json").read_text())["files"]
+    left = [p.name for p in out.iterdir() if p.name.endswith(".tmp") or p.name == ".loopdem.lock"]
+    resumed = run(folder, "run", "--resume", "out", "--no-progress")
+    ok = (
+        result.returncode == 74
+        and "no space left on the device" in result.stderr
+        and not left
+        and all((out / name).exists() for name in listed)
+        and resumed.returncode == 0
+    )
+    return Outcome(result.returncode, first_line(result.stderr), listing(out), ok)
+
+
+def extend_finished(folder: Path) -> Outcome:
+    """A finished run extended with --resume --strain: said to be bit-identical to a fresh run."""
+    scene = scene_file(folder)
+    run(folder, "run", str(scene), "--out", "out", "--no-progress")
+    result = run(folder, "run", "--resume", "out", "--strain", "0.1", "--no-progress")
+    line = next((x for x in result.stdout.splitlines() if "extending" in x), "")
+    ok = result.returncode == 0 and "bit-identical" in line
+    return Outcome(result.returncode, line, listing(folder / "out"), ok)
+
+
+def large_size_ratio(folder: Path) -> Outcome:
+    """size_ratio 12: valid, with a warning of its cost."""
+    particles = {"n": 400, "area_fraction": 0.3, "size_ratio": 12.0}
+    result = run(folder, "validate", str(scene_file(folder, particles=particles)))
+    ok = result.returncode == 0 and "warning: particles.size_ratio 12 is above 10" in result.stderr
+    return Outcome(result.returncode, result.stderr.strip()[:150], "-", ok)
+
+
+def plain_help(folder: Path) -> Outcome:
+    """--help of the command and its subcommands: plain text."""
+    texts = [run(folder, *c, "--help").stdout for c in ([], ["run"], ["sweep"])]
+    ok = all(t.strip() and "``" not in t for t in texts)
+    return Outcome(0, texts[0].splitlines()[-1] if texts[0] else "", "-", ok)
+
+
 def observer_raises(folder: Path) -> Outcome:
     (folder / "watcher.py").write_text(WATCHER)
     observers = [
@@ -233,7 +373,17 @@ def observer_raises(folder: Path) -> Outcome:
     scene = scene_file(folder, observers=observers)
     result = run(folder, "run", str(scene), "--out", "out", "--no-progress")
     lines = [x for x in result.stderr.splitlines() if x.strip()]
-    ok = result.returncode == 5 and len(lines) == 1 and "Boom" in lines[0]
+    csv_rows = (folder / "out" / "rheology.csv").read_text().count("\n") - 1
+    log = subprocess.run(
+        command("info", "out/run.mcap"), cwd=folder, capture_output=True, text=True
+    ).stdout
+    ok = (
+        result.returncode == 5
+        and len(lines) == 1
+        and "failed at strain" in lines[0]
+        and "in observer Boom" in lines[0]
+        and f"samples   {csv_rows}," in log  # every log ends at the same sample
+    )
     return Outcome(result.returncode, first_line(result.stderr), listing(folder / "out"), ok)
 
 
@@ -497,6 +647,14 @@ CASES: list[tuple[str, Callable[[Path], Outcome]]] = [
     ("particle file that is garbage", bad_scene(dump(particles={"file": "scene.yaml"}))),
     ("--walltime abc", bad_scene(dump(), "--walltime", "abc")),
     ("--resume of a folder that is no run", directory_as("run", "--resume")),
+    ("two sweeps on one --out", two_sweeps),
+    ("sweep: lock of a killed sweep on this host", killed_sweep_lock),
+    ("sweep: lock left on another host", foreign_lock("sweep", "SWEEP", "--out", "out")),
+    ("--resume: lock left on another host", foreign_lock("run", "--resume", "out")),
+    ("full disk at a checkpoint (ENOSPC), then --resume", full_disk),
+    ("--resume --strain of a finished run", extend_finished),
+    ("size_ratio: 12 (validate)", large_size_ratio),
+    ("--help", plain_help),
 ]
 
 
