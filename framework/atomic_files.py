@@ -29,7 +29,7 @@ WRITE_CAUSES = {
 }
 
 
-def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path:
     """Write ``path`` through a temporary file: whole or not at all.
 
     Parameters
@@ -85,7 +85,7 @@ def write_failure(folder: str | Path, error: OSError) -> WriteError:
     """
     code = error.errno
     cause, fix = WRITE_CAUSES.get(code or 0, (error.strerror or str(error), "fix the cause"))
-    details = [errno.errorcode[code]] if code in errno.errorcode else []
+    details = [errno.errorcode[code]] if code is not None and code in errno.errorcode else []
     if error.filename:
         details.append(f"writing {Path(str(error.filename)).name}")
     suffix = f" ({', '.join(details)})" if details else ""
