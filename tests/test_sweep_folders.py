@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import socket
 import time
+import warnings
 
 import pytest
 import yaml
@@ -30,9 +31,11 @@ SWEEP = {
 @pytest.fixture(scope="module")
 def client():
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        cluster = distributed.LocalCluster(
+            n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+        )
     with distributed.Client(cluster) as connected:
         yield connected
     cluster.close()

@@ -21,10 +21,8 @@ def on_sample_grid(scene: SceneConfig, strain: float) -> bool:
 
     Examples
     --------
-    >>> from framework.config import SceneConfig
-    >>> scene = SceneConfig.model_validate({"name": "x", "particles": {"n": 20,
-    ...     "area_fraction": 0.7}, "run": {"strain": 0.1},
-    ...     "observers": [{"type": "rheology", "every": 0.005}]})
+    >>> from types import SimpleNamespace
+    >>> scene = SimpleNamespace(observers=[SimpleNamespace(every=0.005)])
     >>> on_sample_grid(scene, 0.02), on_sample_grid(scene, 0.0212)
     (True, False)
     """
