@@ -263,10 +263,18 @@ def _cpu_per_step(row: dict) -> float:
     ``cpu_steps`` where the row has it; rows written before it record the CPU of their
     last segment only, whose steps the ``set_by_*`` counters count.
     """
-    covered = float(row.get("cpu_steps", math.nan) or math.nan)
+
+    def number(value: object) -> float:
+        try:
+            found = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return 0.0
+        return found if math.isfinite(found) else 0.0
+
+    covered = number(row.get("cpu_steps"))
     if not covered > 0:
-        covered = sum(float(v or 0) for k, v in row.items() if k.startswith("set_by_"))
-    return float(row.get("cpu_s", math.nan)) / covered if covered > 0 else math.nan
+        covered = sum(number(v) for k, v in row.items() if k.startswith("set_by_"))
+    return number(row.get("cpu_s")) / covered if covered > 0 else math.nan
 
 
 def compare(records: list[dict]) -> list[dict]:
