@@ -9,11 +9,13 @@ control at ``--rate`` [gd0], scales kn and kt by each ``--factors`` entry (the o
 and tangential stretches of the checkpoint stay: the forces scale with the factor at
 the start), shears by ``--strain`` with the jam test off, and prints sigma~_xy at a few
 strains, with the ratio of the stiffer runs' stress to the first's and the share of
-the starting stress still held at the end. At the start every dense state carries its
-stress in overlaps (x factor at once). A jammed network keeps them: the stress is held
-(share ~1 or more, growing with the strain) and the ratio follows the factor. A state
-that only crept lets them relax within a few contact relaxation times: the stress falls
-to the viscous eta_r gd, the same for any kn (ratio ~1, share << 1). Run it on a
+the imposed stress (the one the run carried under stress control) still held at the
+end. At the start every dense state carries its stress in overlaps (x factor at once;
+the first reading also holds the implicit spring term of the checkpoint's planned
+step). A jammed network keeps them: the stress is held (share ~1 or more, growing with
+the strain) and the ratio follows the factor. A state that only crept lets them relax
+within a few contact relaxation times: the stress falls to the viscous eta_r gd, the
+same for any kn (ratio ~1, share << 1). Run it on a
 flowing point as well: that is the run that could refute the reading
 (docs/reproduction.md, "The jamming line at N = 1000 and 2000").
 
@@ -47,6 +49,8 @@ def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, 
     """
     scene0 = load_scene(folder / "scene.yaml")
     contact = next(m for m in scene0.models if m.type == "linear_spring_contact")
+    if contact.kt is None:
+        raise SystemExit(f"{folder}: the contact model has no kt to scale (frictionless)")
     overrides = {
         "control": {"type": "rate", "shear_rate": rate},
         "models.linear_spring_contact.kn": contact.kn * factor,
@@ -66,6 +70,7 @@ def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, 
     return {
         "point": folder.name, "factor": factor, "rate": rate, "strain": strain,
         "status_before": checkpoint.header.get("status"), "from_strain": start,
+        "imposed_stress": getattr(scene0.control, "stress", float("nan")),
         **{f"sigma_xy_at_{f:g}": s for f, s in zip(REPORTED_FRACTIONS, stresses, strict=True)},
         "max_overlap_end": sim.evaluation().pairs.max_overlap(),
         "steps": sim.state.step - int(checkpoint.arrays["step"]),
@@ -86,7 +91,7 @@ def main() -> None:
         end = f"sigma_xy_at_{REPORTED_FRACTIONS[-1]:g}"
         for row in rows:
             row["ratio_to_first"] = row[end] / rows[0][end]
-            row["held"] = row[end] / row["sigma_xy_at_0"]
+            row["held"] = row[end] / row["imposed_stress"]
             print(
                 f"{row['point']} ({row['status_before']} at {row['from_strain']:.4g}) kn x "
                 f"{row['factor']:g}: sigma_xy "
