@@ -336,9 +336,26 @@ def scene_differences(
     list of str
         Sorted keys, e.g. ``["control.stress", "seed"]`` (empty: the same run).
     """
-    old = scene_identity(checkpointed_scene(checkpoint))
-    new = scene_identity(scene)
-    return sorted(k for k in _differing(old, new, "") if k not in ignore)
+    return differing_keys(checkpointed_scene(checkpoint), scene, ignore)
+
+
+def differing_keys(
+    old: SceneConfig, new: SceneConfig, ignore: tuple[str, ...] = END_KEYS
+) -> list[str]:
+    """The dotted keys in which two scenes' identities differ, ``ignore`` aside (sorted).
+
+    Examples
+    --------
+    >>> from framework.config import parse_scene
+    >>> scene = parse_scene({"name": "a", "particles": {"n": 10, "area_fraction": 0.7},
+    ...                      "control": {"type": "stress", "stress": 1.0},
+    ...                      "models": [{"type": "stokes_drag"}], "run": {"strain": 1.0}})
+    >>> later = scene.model_copy(update={"name": "b", "seed": 3})
+    >>> differing_keys(scene, later), differing_keys(scene, later, ignore=("name",))
+    (['name', 'seed'], ['seed'])
+    """
+    found = _differing(scene_identity(old), scene_identity(new), "")
+    return sorted(k for k in found if k not in ignore)
 
 
 def _differing(old: Any, new: Any, prefix: str) -> list[str]:
@@ -359,18 +376,24 @@ def _differing(old: Any, new: Any, prefix: str) -> list[str]:
 _MISSING = object()
 
 
-def restore(sim: Simulation, checkpoint: Checkpoint, new_end: bool = False) -> None:
+def restore(
+    sim: Simulation,
+    checkpoint: Checkpoint,
+    new_end: bool = False,
+    ignore: tuple[str, ...] = END_KEYS,
+) -> None:
     """Load a checkpoint into a simulation built from the same scene.
 
     Raises :class:`~framework.errors.ConfigError` when the scene differs from the
     checkpoint's (its hash) or the observers do not match. With ``new_end`` the scene
-    may differ in its end strain (``run.strain``, a run extended to a later end), in
-    nothing else: the error names the keys that differ.
+    may differ in its end strain (``run.strain``, a run extended to a later end) and
+    the other keys of ``ignore`` (a sweep point's ``name``, its id), in nothing else:
+    the error names the keys that differ.
     """
     if sim.scene is not None:
         expected = checkpoint.header["scene_hash"]
         if new_end:
-            changed = scene_differences(sim.scene, checkpoint)
+            changed = scene_differences(sim.scene, checkpoint, ignore)
             if changed:
                 raise ConfigError(
                     f"the scene differs from the one checkpointed in {checkpoint.path} in "

@@ -6,11 +6,15 @@ its final checkpoint to a later end ``S``, it is bit-identical to a fresh run to
 where the fresh run lands too; otherwise that one step differs, and the trajectory
 from there on agrees with a fresh run only within the integrator's tolerance. An
 interrupted run, continued to a new end, is bit-identical to a fresh run to it.
+
+A sweep continues its points the same way from the points of its run to a smaller
+``run.strain`` (:mod:`workflows.sweep.extend`), the scenes then differing in their
+``name`` (the point id) too.
 """
 
 from __future__ import annotations
 
-from framework.checkpoint import Checkpoint
+from framework.checkpoint import END_KEYS, Checkpoint, scene_differences
 from framework.config import SceneConfig, parse_scene
 from framework.errors import ConfigError
 from framework.observer import strain_tolerance
@@ -31,6 +35,43 @@ def on_sample_grid(scene: SceneConfig, strain: float) -> bool:
         if abs(strain - round(strain / every) * every) <= strain_tolerance(strain):
             return True
     return False
+
+
+def continuation_problem(
+    scene: SceneConfig, checkpoint: Checkpoint, ignore: tuple[str, ...] = END_KEYS
+) -> str | None:
+    """Why the run of ``scene`` cannot continue from ``checkpoint``, or None when it can.
+
+    It can when the checkpoint's scene differs from ``scene`` in the keys of
+    ``ignore`` alone (by default the end strain) and its strain lies before the
+    scene's end strain (``run.strain``).
+
+    Parameters
+    ----------
+    scene : SceneConfig
+        The scene to run.
+    checkpoint : Checkpoint
+        A checkpoint of a run to the same or a smaller end strain.
+    ignore : tuple of str
+        The dotted keys in which the two scenes may differ.
+
+    Returns
+    -------
+    str or None
+        The reason, fit to follow "not continued from it:"; None: it can continue.
+    """
+    changed = scene_differences(scene, checkpoint, ignore)
+    if changed:
+        return f"its scene differs in {', '.join(changed)}, not only in its end strain"
+    end = scene.run.strain
+    if end is None:
+        return "this run's length is a time (run.time), not a strain"
+    if not end > checkpoint.strain + strain_tolerance(checkpoint.strain):
+        return (
+            f"it reached strain {checkpoint.strain:.6g}, not less than the end strain "
+            f"{end:.6g}: a run is extended, never cut back"
+        )
+    return None
 
 
 def extend_scene(
