@@ -29,6 +29,7 @@ from framework.scene_hash import point_hash
 from workflows.progress import format_duration
 from workflows.run_folder import RunLock
 from workflows.sweep import store as sweep_store
+from workflows.sweep.extend import continue_shorter_runs
 from workflows.sweep.points import SweepPoint, expand
 from workflows.sweep.spec import SweepConfig, load_sweep
 from workflows.sweep.table import UNDECIDED, failed_row, write_table
@@ -375,13 +376,17 @@ def _run_locked(
         else:
             pending.append(point)
     _note_strays(out, points, stream)
-    if stream is not None:
-        print(
-            f"loopdem sweep {sweep.name!r}: {len(points)} point(s), {len(result.skipped)} "
-            f"already finished, {len(pending)} to run -> {out}",
-            file=stream,
-            flush=True,
-        )
+
+    def write(line: str) -> None:
+        if stream is not None:
+            print(line, file=stream, flush=True)
+
+    continued = continue_shorter_runs(pending, out / "points", sweep.store, write)
+    longer = f" ({len(continued)} continue from a shorter run)" if continued else ""
+    write(
+        f"loopdem sweep {sweep.name!r}: {len(points)} point(s), {len(result.skipped)} "
+        f"already finished, {len(pending)} to run{longer} -> {out}"
+    )
     if pending:
 
         def partial_table() -> None:  # the table so far, after every finished point

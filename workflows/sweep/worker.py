@@ -2,7 +2,9 @@
 
 :func:`run_point` is the function each Dask task calls; only the point's row travels
 back. The folder's files (``docs/sweeps.md``) make a point resumable: a finished
-one (``done.json``) is not run again, a stopped one continues from its checkpoint.
+one (``done.json``) is not run again, a stopped one continues from its checkpoint,
+and one whose folder holds the checkpoint of the same point's run to a smaller
+``run.strain`` (copied there by :mod:`workflows.sweep.extend`) is extended from it.
 """
 
 from __future__ import annotations
@@ -21,7 +23,13 @@ import numpy as np
 
 from analysis.loops import decompose
 from framework.atomic_files import atomic_write_text
-from framework.checkpoint import CHECKPOINT_NAME, Checkpoint, find_checkpoint, restore
+from framework.checkpoint import (
+    CHECKPOINT_NAME,
+    Checkpoint,
+    checkpointed_scene,
+    find_checkpoint,
+    restore,
+)
 from framework.config import SceneConfig, dump_scene, parse_scene
 from framework.errors import ConfigError, RunInterrupted
 from framework.json_data import jsonable
@@ -32,6 +40,7 @@ from observers.loops import Loops
 from observers.rheology import Rheology
 from observers.rigidity import Rigidity
 from workflows.build import build_simulation
+from workflows.extension import continuation_problem
 from workflows.run_folder import LOCK_NAME, RunLock, loopdem_version
 from workflows.runner import attach_checkpoints
 from workflows.sweep import store as sweep_store
@@ -41,6 +50,8 @@ from workflows.sweep.table import mark_jammed, mark_undecided, point_row, row_fr
 DONE_FILE = "done.json"
 #: Wall seconds spent on a point in the segments before its resume.
 SPENT_FILE = "wall_spent.json"
+#: The keys in which a point may differ from the run it continues: its id and its end.
+EXTENSION_KEYS = ("name", "run.strain")
 
 
 @dataclass(frozen=True)
@@ -199,17 +210,30 @@ def _write_json(path: Path, data: Mapping[str, Any]) -> None:
     atomic_write_text(path, json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
 
 
-def _checkpoint_to_resume(folder: Path, scene: SceneConfig) -> Any:
-    """The folder's latest intact checkpoint of this very scene, else None."""
+def checkpoint_to_resume(folder: Path, scene: SceneConfig) -> Checkpoint | None:
+    """The folder's latest intact checkpoint to continue ``scene`` from, else None.
+
+    A checkpoint of this very scene, or of the same scene to a smaller end strain
+    under another point id (:data:`EXTENSION_KEYS`, :mod:`workflows.sweep.extend`).
+    """
     try:
         checkpoint = find_checkpoint(folder)
     except ConfigError:  # every checkpoint damaged: start again
         return None
     if checkpoint is None:
         return None
-    if checkpoint.header.get("scene_hash") != checkpoint_hash(scene):
+    if checkpoint.header.get("scene_hash") == checkpoint_hash(scene):
+        return checkpoint
+    if continuation_problem(scene, checkpoint, EXTENSION_KEYS) is None:
+        return checkpoint
+    return None
+
+
+def _extended_from(scene: SceneConfig, checkpoint: Checkpoint | None) -> str | None:
+    """The id of the shorter run ``checkpoint`` belongs to, when it is not of ``scene``."""
+    if checkpoint is None or checkpoint.header.get("scene_hash") == checkpoint_hash(scene):
         return None
-    return checkpoint
+    return checkpointed_scene(checkpoint).name
 
 
 def _checkpoint_from_store(
@@ -221,7 +245,7 @@ def _checkpoint_from_store(
         return None
     _clear(folder, keep=["scene.yaml", LOCK_NAME])
     shutil.copyfile(source, folder / CHECKPOINT_NAME)
-    return _checkpoint_to_resume(folder, scene)
+    return checkpoint_to_resume(folder, scene)
 
 
 class SweepCancelled(RunInterrupted):
@@ -267,7 +291,11 @@ def run_point(task: PointTask) -> dict[str, Any]:
     When the folder holds a checkpoint of this very scene (a point stopped by a
     killed worker, a batch job's end or a cancelled sweep), the run continues
     from it instead (bit-identically, as ``loopdem run --resume``), keeping the
-    files of the first part.
+    files of the first part. A checkpoint of the same scene to a smaller end strain
+    (copied from the folder of the sweep's shorter run by :mod:`workflows.sweep.extend`)
+    is extended to this point's end, as ``loopdem run --resume DIR --strain S``, and
+    named in ``done.json`` (``extended_from``). A checkpoint of a run that ended jammed
+    or undecided is that point's result: its records are written, nothing is run.
 
     Parameters
     ----------
@@ -313,7 +341,7 @@ def run_point(task: PointTask) -> dict[str, Any]:
 
 def _run_point_in(folder: Path, scene: SceneConfig, task: PointTask, started: float) -> dict:
     """:func:`run_point` once the folder is locked and the point is not finished."""
-    checkpoint = _checkpoint_to_resume(folder, scene)
+    checkpoint = checkpoint_to_resume(folder, scene)
     if checkpoint is None and task.store is not None:  # continued from another clone's run
         checkpoint = _checkpoint_from_store(Path(task.store), task.point_id, folder, scene)
     if checkpoint is None:
@@ -347,12 +375,19 @@ def _run_segment(
         every = min(o.every for o in scene.observers if o.type == "rheology")
         sim.attach(_ProgressReporter(every, report, interval=2.0, cancelled=_cancel_check(task)))
         strain = scene.run.strain
+        extended_from = _extended_from(scene, checkpoint)
+        ended = None
         if checkpoint is not None:
-            restore(sim, checkpoint)
+            restore(sim, checkpoint, new_end=extended_from is not None, ignore=EXTENSION_KEYS)
             strain = (scene.run.strain or 0.0) - sim.state.strain
+            ended = checkpoint.header.get("status")
             report({"event": "progress", "strain": sim.state.strain, "eta_r": float("nan")})
         truncated = jammed = undecided = False
-        if strain is None or strain > 1e-9 * max(1.0, total):
+        if ended in ("jammed", "undecided"):
+            # the run stopped before its end for a reason its end strain does not change
+            # (a jam, a spent budget): that stop is the point's result, not run on
+            jammed, undecided = ended == "jammed", ended == "undecided"
+        elif strain is None or strain > 1e-9 * max(1.0, total):
             try:
                 # to the scene's strain itself, so that a resumed point lands on it exactly
                 summary = sim.run(until_strain=scene.run.strain, walltime=task.walltime)
@@ -364,8 +399,6 @@ def _run_segment(
                 if stop.signal_number is not None or task.walltime is None:
                     raise
                 truncated = True
-        elif checkpoint is not None:
-            jammed = checkpoint.header.get("status") == "jammed"
         series = _series(sim)
         np.savez_compressed(folder / "series.npz", **series)  # type: ignore[arg-type]
         np.savez_compressed(folder / "snapshot.npz", **_final_snapshot(sim, scene))  # type: ignore[arg-type]
@@ -399,6 +432,7 @@ def _run_segment(
                 "steps": sim.state.step,
                 "strain": sim.state.strain,
                 "resumed_from_strain": None if checkpoint is None else checkpoint.strain,
+                "extended_from": extended_from,
                 "truncated": truncated,
                 "jammed": jammed,
                 "undecided": undecided,
