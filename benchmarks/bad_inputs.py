@@ -197,9 +197,23 @@ def killed_run(folder: Path, marker: str, strain: float = 0.3) -> None:
 
 
 def damaged_checkpoint(both: bool) -> Callable[[Path], Outcome]:
+    """Damage the final checkpoint (and with ``both`` the previous one too), then resume.
+
+    The first run goes to its end with a checkpoint every 0.015 of strain, so it leaves
+    ``checkpoint.npz`` (at 0.05) and ``checkpoint.prev.npz`` (at 0.045) whatever the
+    machine's load (no wall clock is involved); with only ``checkpoint.npz`` damaged the
+    resume continues from the previous one to the end.
+    """
+
     def case(folder: Path) -> Outcome:
-        scene = scene_file(folder, run={"strain": 0.3})
-        run(folder, "run", str(scene), "--out", "out", "--no-progress", "--walltime", "2")
+        scene = scene_file(folder, run={"strain": 0.05, "checkpoints": {"strain_fraction": 0.3}})
+        first = run(folder, "run", str(scene), "--out", "out", "--no-progress")
+        left = [
+            n for n in ("checkpoint.npz", "checkpoint.prev.npz") if (folder / "out" / n).is_file()
+        ]
+        if first.returncode != 0 or len(left) != 2:
+            line = f"the first run (exit {first.returncode}) left {left or 'no checkpoint'}"
+            return Outcome(first.returncode, line, listing(folder / "out"), False)
         names = ["checkpoint.npz", "checkpoint.prev.npz"] if both else ["checkpoint.npz"]
         for name in names:
             path = folder / "out" / name
@@ -208,7 +222,8 @@ def damaged_checkpoint(both: bool) -> Callable[[Path], Outcome]:
         if both:
             ok = result.returncode == 2 and all(n in result.stderr for n in names)
         else:
-            ok = result.returncode == 0 and "checkpoint.prev.npz" in result.stderr
+            resumed = "resuming" in result.stdout  # from 0.045: the run had more to do
+            ok = result.returncode == 0 and "checkpoint.prev.npz" in result.stderr and resumed
         line = first_line(result.stderr) if both else result.stderr.strip().splitlines()[0]
         return Outcome(result.returncode, line, listing(folder / "out"), ok)
 
