@@ -108,6 +108,7 @@ def test_a_raised_strain_continues_every_point_bit_identically(tmp_path, client,
     assert sorted(longer.completed) == sorted(reference.completed)
     assert not set(longer.completed) & set(short.completed)  # new ids, new folders
     rows = {row["point_id"]: row for row in longer.rows}
+    spent = {row["point_id"]: row["wall_s"] for row in short.rows}
     for row in reference.rows:
         point_id = row["point_id"]
         folder = out / "points" / point_id
@@ -115,6 +116,7 @@ def test_a_raised_strain_continues_every_point_bit_identically(tmp_path, client,
         assert physics(rows[point_id]) == physics(row)
         done = json.loads((folder / "done.json").read_text())
         assert done["extended_from"] in short.completed
+        assert rows[point_id]["wall_s"] > spent[done["extended_from"]]  # both sweeps' seconds
         assert done["resumed_from_strain"] == pytest.approx(0.02)
         assert done["steps"] == row["steps"]
     # the shorter run's folders were only read, and its ids stand: it is still finished

@@ -271,6 +271,10 @@ def run_sweep(
 ) -> SweepResult:
     """Run every point of a sweep that is not finished yet, then write the results table.
 
+    A point that ``out_dir`` holds run to a smaller ``run.strain`` (the same sweep run
+    before with a shorter strain) continues from that run's folder instead of starting
+    again (:mod:`workflows.sweep.extend`); the progress output names it.
+
     Parameters
     ----------
     sweep : SweepConfig or path
