@@ -20,6 +20,7 @@ from helpers import clm_models
 
 from workflows.sweep.driver import run_sweep
 from workflows.sweep.spec import parse_sweep
+from workflows.sweep.table import UNDECIDED
 
 SCENE = {
     "name": "tiny",
@@ -125,23 +126,33 @@ def test_a_raised_strain_continues_every_point_bit_identically(tmp_path, client,
     assert sorted(again.skipped) == sorted(short.completed) and not again.completed
 
 
-def test_a_jammed_point_takes_the_shorter_runs_result(tmp_path, client, capsys):
-    """A jam does not depend on the end strain: the point is not run on, as a fresh run would."""
+@pytest.mark.parametrize(
+    ("status", "stop", "said"),
+    [
+        ("jammed", JAMMING, "JAMMED at strain"),
+        ("undecided", {"budget_steps": 20}, "UNDECIDED (creeping, budget spent) at strain"),
+    ],
+)
+def test_a_point_that_stopped_early_takes_the_shorter_runs_result(
+    tmp_path, client, capsys, status, stop, said
+):
+    """A jam (a spent budget) does not depend on the end strain: not run on, as a fresh run."""
     scene = copy.deepcopy(SCENE)
-    scene["run"].update(JAMMING)
+    scene["run"].update(stop)
     grid = {"control.stress": [5.0]}
     short = run_sweep(sweep(0.02, scene, grid=grid), tmp_path / "sweep", client=client,
                       progress=False)  # fmt: skip
-    assert short.rows[0]["status"] == "jammed" and short.rows[0]["strain_reached"] < 0.02
+    row_status = UNDECIDED if status == "undecided" else status
+    assert short.rows[0]["status"] == row_status and short.rows[0]["strain_reached"] < 0.02
     capsys.readouterr()
     longer = run_sweep(sweep(0.04, scene, grid=grid), tmp_path / "sweep", client=client)
-    said = capsys.readouterr().out
-    assert f"continues from {short.completed[0]}: it ended jammed at strain" in said
-    assert "is not run on" in said and "JAMMED at strain" in said
+    printed = capsys.readouterr().out
+    assert f"continues from {short.completed[0]}: it ended {status}" in printed
+    assert "is not run on" in printed and said in printed
     reference = run_sweep(sweep(0.04, scene, grid=grid), tmp_path / "fresh", client=client,
                           progress=False)  # fmt: skip
     row = longer.rows[0]
-    assert row["status"] == "jammed" and row["point_id"] == reference.rows[0]["point_id"]
+    assert row["status"] == row_status and row["point_id"] == reference.rows[0]["point_id"]
     assert physics(row) == physics(reference.rows[0])
     point_id = row["point_id"]
     assert_same_point(
