@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from helpers import clm_models
 
+from observers.log_reader import read_run
 from workflows.sweep.driver import run_sweep
 from workflows.sweep.spec import parse_sweep
 from workflows.sweep.table import UNDECIDED
@@ -120,6 +121,10 @@ def test_a_raised_strain_continues_every_point_bit_identically(tmp_path, client,
         assert rows[point_id]["wall_s"] > spent[done["extended_from"]]  # both sweeps' seconds
         assert done["resumed_from_strain"] == pytest.approx(0.02)
         assert done["steps"] == row["steps"]
+        # the shorter run's log was copied: joined with the extension's, it is the whole run
+        log, whole = read_run(folder), read_run(fresh / "points" / point_id)
+        assert (folder / "run.run2.mcap").is_file() and log.n_samples == whole.n_samples == 4
+        assert np.array_equal(log.rheology["eta_r"], whole.rheology["eta_r"])
     # the shorter run's folders were only read, and its ids stand: it is still finished
     assert {point_id: digests(out / "points" / point_id) for point_id in old} == old
     again = run_sweep(sweep(0.02), out, client=client, progress=False)
