@@ -29,6 +29,7 @@ from framework.scene_hash import point_hash
 from workflows.progress import format_duration
 from workflows.run_folder import RunLock
 from workflows.sweep import store as sweep_store
+from workflows.sweep.extend import continue_shorter_runs
 from workflows.sweep.points import SweepPoint, expand
 from workflows.sweep.spec import SweepConfig, load_sweep
 from workflows.sweep.table import UNDECIDED, failed_row, write_table
@@ -270,6 +271,10 @@ def run_sweep(
 ) -> SweepResult:
     """Run every point of a sweep that is not finished yet, then write the results table.
 
+    A point that ``out_dir`` holds run to a smaller ``run.strain`` (the same sweep run
+    before with a shorter strain) continues from that run's folder instead of starting
+    again (:mod:`workflows.sweep.extend`); the progress output names it.
+
     Parameters
     ----------
     sweep : SweepConfig or path
@@ -375,13 +380,17 @@ def _run_locked(
         else:
             pending.append(point)
     _note_strays(out, points, stream)
-    if stream is not None:
-        print(
-            f"loopdem sweep {sweep.name!r}: {len(points)} point(s), {len(result.skipped)} "
-            f"already finished, {len(pending)} to run -> {out}",
-            file=stream,
-            flush=True,
-        )
+
+    def write(line: str) -> None:
+        if stream is not None:
+            print(line, file=stream, flush=True)
+
+    continued = continue_shorter_runs(pending, out / "points", sweep.store, write)
+    longer = f" ({len(continued)} continue from a shorter run)" if continued else ""
+    write(
+        f"loopdem sweep {sweep.name!r}: {len(points)} point(s), {len(result.skipped)} "
+        f"already finished, {len(pending)} to run{longer} -> {out}"
+    )
     if pending:
 
         def partial_table() -> None:  # the table so far, after every finished point
