@@ -14,7 +14,8 @@ An ignored SIGINT is respected, here and in the run loop
 that inherits SIG_IGN for SIGINT -- a job a non-interactive shell starts with
 ``&``, or under ``nohup`` -- is not stopped by the terminal's Ctrl-C, which is not
 meant for it. SIGTERM is always handled by the run loop (it finishes the step,
-checkpoints and closes the logs), so ``kill PID`` stops any run cleanly.
+checkpoints and closes the logs), so ``kill PID`` stops any run cleanly:
+:class:`StopRequest` is the handler the run loop holds.
 """
 
 from __future__ import annotations
@@ -83,3 +84,34 @@ def check_interrupt() -> None:
     """Raise KeyboardInterrupt if SIGINT arrived inside a :func:`deferred_interrupt` block."""
     if any(flag[0] for flag in _pending):
         raise KeyboardInterrupt
+
+
+class StopRequest:
+    """Turn SIGINT / SIGTERM into a stop request checked between steps.
+
+    An ignored SIGINT is left ignored (:func:`sigint_ignored`). :meth:`Simulation.run
+    <framework.simulation.Simulation.run>` holds one while it steps: ``reason`` and
+    ``signal_number`` are set by the first signal, and the run stops after its step.
+    """
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.reason: str | None = None
+        self.signal_number: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, number: int, frame: Any) -> None:
+        self.signal_number = number
+        self.reason = f"received {signal.Signals(number).name}"
+
+    def __enter__(self) -> StopRequest:
+        if self.enabled and threading.current_thread() is threading.main_thread():
+            numbers = (signal.SIGTERM,) if sigint_ignored() else (signal.SIGINT, signal.SIGTERM)
+            for number in numbers:
+                self._previous[number] = signal.signal(number, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous.clear()

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import signal
-import threading
 import time as wallclock
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -35,7 +33,7 @@ from framework.dynamics import EinsteinConvention, einstein_viscosity, solve_mot
 from framework.errors import InstabilityError, LoopdemError, ObserverError, RunInterrupted
 from framework.forces import ContactModel, Evaluation, ForceModel, Motion
 from framework.integrators import Euler, Integrator, StepRule
-from framework.interrupts import sigint_ignored
+from framework.interrupts import StopRequest
 from framework.jamming import (
     JamCriterion,
     JamDetector,
@@ -503,7 +501,7 @@ class Simulation:
         undecided: str | None = None
         self._cpu_origin = wallclock.process_time()
         self._cpu_origin_step = state.step
-        stop = _StopRequest(handle_signals)
+        stop = StopRequest(handle_signals)
         opened: list[Observer] = []  # the observers whose on_start ran: they get on_end
         try:
             for observer in self.observers:
@@ -788,32 +786,3 @@ class _WallClockCalls:
             if now >= due_at:
                 _call(self._observers[k], "on_wall_clock", sim)
                 self._due_at[k] = wallclock.monotonic() + self._observers[k].wall_interval
-
-
-class _StopRequest:
-    """Turn SIGINT / SIGTERM into a stop request checked between steps.
-
-    An ignored SIGINT is left ignored (:func:`framework.interrupts.sigint_ignored`).
-    """
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self.reason: str | None = None
-        self.signal_number: int | None = None
-        self._previous: dict[int, Any] = {}
-
-    def _handler(self, number: int, frame: Any) -> None:
-        self.signal_number = number
-        self.reason = f"received {signal.Signals(number).name}"
-
-    def __enter__(self) -> _StopRequest:
-        if self.enabled and threading.current_thread() is threading.main_thread():
-            numbers = (signal.SIGTERM,) if sigint_ignored() else (signal.SIGINT, signal.SIGTERM)
-            for number in numbers:
-                self._previous[number] = signal.signal(number, self._handler)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for number, handler in self._previous.items():
-            signal.signal(number, handler)
-        self._previous.clear()
