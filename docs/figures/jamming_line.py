@@ -15,13 +15,15 @@ study (``docs/sweeps/jam-convergence/``), prints per state and N the runs' outco
 each jam against the N = 500 range under both readings of the seed's n3J = 150, and
 the CPU time of each part, and writes ``docs/figures/jamming-line/cells.csv``,
 ``flow_curves.png`` (eta_r against sigma~, every N) and ``jam_strain.png`` (the jam
-strain against N).
+strain against N). With ``--update-report`` it writes its tables into the report
+between their markers (``<!-- jamming-line:cells -->`` ...).
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -48,6 +50,22 @@ STATES = [
     (0.78, 0.1, 100.0),
 ]  # fmt: skip
 JAM_STATES = STATES[:5]
+RATE_CONTROL = ROOT / "docs" / "figures" / "jam_rate_control.csv"
+REPORT = ROOT / "docs" / "reproduction.md"
+#: the markdown tables of this run, by the name of their marker in the report
+TABLES: dict[str, list[str]] = {}
+
+
+def _update_report() -> None:
+    """Write each table between its markers ``<!-- jamming-line:NAME -->`` in the report."""
+    text = REPORT.read_text()
+    for name, lines in TABLES.items():
+        begin, end = f"<!-- jamming-line:{name} -->", f"<!-- /jamming-line:{name} -->"
+        if begin not in text or end not in text:
+            raise SystemExit(f"{REPORT}: no markers {begin} ... {end} for the {name} table")
+        head, rest = text.split(begin, 1)
+        text = head + begin + "\n" + "\n".join(lines) + "\n" + end + rest.split(end, 1)[1]
+    REPORT.write_text(text)
 
 
 def _gather() -> dict[str, list[Outcome]]:
@@ -63,17 +81,60 @@ def _by_state(outcomes: list[Outcome]) -> dict[tuple[float, float, float, int], 
     return {k: c for k, c in cells(outcomes).items() if k[:3] in wanted}
 
 
+def _planned() -> dict[tuple[float, float, float, int], list[str]]:
+    """The point ids of every cell of the jamming-line sweep file."""
+    from workflows.sweep.points import expand
+    from workflows.sweep.spec import load_sweep
+
+    planned: dict[tuple[float, float, float, int], list[str]] = {}
+    for point in expand(load_sweep(ROOT / "configs" / "sweeps" / "jamming-line.yaml")):
+        scene = point.scene
+        key = (scene.particles.area_fraction, scene.models[2].friction.mu,
+               scene.control.stress, scene.particles.n)  # fmt: skip
+        planned.setdefault(key, []).append(point.id)
+    return planned
+
+
+def _unfinished(ids: list[str], done: set[str]) -> str:
+    """``k running (at strains ...), m not started`` for the ids not yet in the store."""
+    from framework.checkpoint import read_checkpoint
+
+    running, waiting = [], 0
+    for point_id in ids:
+        if point_id in done:
+            continue
+        path = SWEEPS / "jamming-line" / "in-progress" / f"{point_id}.checkpoint.npz"
+        if path.is_file():
+            running.append(read_checkpoint(path).strain)
+        else:
+            waiting += 1
+    parts = []
+    if running:
+        reached = ", ".join(f"{s:.3g}" for s in sorted(running))
+        parts.append(f"{len(running)} unfinished (checkpoint in the store at strain {reached})")
+    if waiting:
+        parts.append(f"{waiting} not started")
+    return "; ".join(parts)
+
+
 def _print_cells(grouped: dict[tuple[float, float, float, int], Cell]) -> list[dict]:
+    planned = _planned()
+    for key in planned:
+        grouped.setdefault(key, Cell(*key))
+    grouped = dict(sorted(grouped.items()))
     rows = []
-    print("| phi | mu | sigma~ | N | runs | outcome | eta_r (flowing) | n_3 / N (flowing) |")
-    print("|---|---|---|---|---|---|---|---|")
+    lines = ["| phi | mu | sigma~ | N | runs | outcome | eta_r (flowing) | n_3 / N (flowing) |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for (phi, mu, sigma, n), cell in grouped.items():
         eta, eta_err = cell.flowing_mean("eta_r")
         n3, n3_err = cell.flowing_mean("n_3")
         sources = sorted({r.source for r in cell.runs})
+        outcome = cell.verdict if cell.runs else ""
+        rest = _unfinished(planned.get((phi, mu, sigma, n), []), {r.point_id for r in cell.runs})
+        outcome = "; ".join(p for p in (outcome, rest) if p)
         row = {
             "phi": phi, "mu": mu, "sigma": sigma, "n": n, "runs": len(cell.runs),
-            "outcome": cell.verdict, "eta_r": eta, "eta_r_err": eta_err,
+            "outcome": outcome, "eta_r": eta, "eta_r_err": eta_err,
             "n_3_per_particle": n3 / n, "n_3_per_particle_err": n3_err / n,
             "n_3_at_jam_per_particle": ";".join(f"{v:.4f}" for v in cell.n3_at_jam_per_particle()),
             "sources": ";".join(sources),
@@ -81,8 +142,9 @@ def _print_cells(grouped: dict[tuple[float, float, float, int], Cell]) -> list[d
         rows.append(row)
         flowing = f"{eta:.4g} ± {eta_err:.2g}" if math.isfinite(eta) else ""
         per = f"{n3 / n:.4f} ± {n3_err / n:.4f}" if math.isfinite(n3) else ""
-        print(f"| {phi:g} | {mu:g} | {sigma:g} | {n} | {len(cell.runs)} | {cell.verdict} "
-              f"| {flowing} | {per} |")  # fmt: skip
+        lines.append(f"| {phi:g} | {mu:g} | {sigma:g} | {n} | {len(cell.runs)} | {outcome} "
+                     f"| {flowing} | {per} |")  # fmt: skip
+    TABLES["cells"] = lines
     return rows
 
 
@@ -137,6 +199,70 @@ def _jam_strains(grouped: dict[tuple[float, float, float, int], Cell]) -> None:
     plt.close(fig)
 
 
+def _setting(run: Outcome, scene: dict) -> str:
+    """The one setting a convergence run changed, in words."""
+    integrator, contact = scene["integrator"], scene["models"][2]
+    if integrator.get("springs") == "explicit":
+        return f"explicit, dt <= tau ({integrator['dt_max']:.3g})"
+    if integrator.get("disp_max", 1e-3) < 1e-3:
+        return f"implicit, disp_max {integrator['disp_max']:.3g}"
+    return f"implicit, kn x {contact['kn'] / max(1e3, 100 * run.sigma):g}"
+
+
+def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
+    import json
+
+    lines = [
+        "| state (N = 500, seed 1) | setting | outcome | strain | CPU min |",
+        "|---|---|---|---|---|",
+    ]
+    baseline = {(r.phi, r.mu, r.sigma): r for r in line if r.n == 500 and r.seed == 1}
+    for run in sorted(runs, key=lambda r: JAM_STATES.index((r.phi, r.mu, r.sigma))):
+        record = json.loads(
+            (SWEEPS / "jam-convergence" / "points" / f"{run.point_id}.json").read_text()
+        )
+        scene = record["row"].get("scene") or _scene_of(run.point_id)
+        state = f"phi {run.phi:g}, mu {run.mu:g}, sigma~ {run.sigma:g}"
+        base = baseline.get((run.phi, run.mu, run.sigma))
+        if base is not None:
+            numbers = f"{base.status} | {base.strain:.4g} | {base.cpu_minutes:.1f}"
+            lines.append(
+                f"| {state} | implicit, disp_max 1e-3, kn x 1 (jamming-line) | {numbers} |"
+            )
+        lines.append(f"| {state} | {_setting(run, scene)} | {run.status} | {run.strain:.4g} | "
+                     f"{run.cpu_minutes:.1f} |")  # fmt: skip
+    TABLES["convergence"] = lines
+
+
+def _scene_of(point_id: str) -> dict:
+    """The resolved scene of a convergence point, from its sweep file."""
+    from workflows.sweep.points import expand
+    from workflows.sweep.spec import load_sweep
+
+    for point in expand(load_sweep(ROOT / "configs" / "studies" / "jam_convergence.yaml")):
+        if point.id == point_id:
+            return point.scene.model_dump()
+    raise KeyError(point_id)
+
+
+def _print_rate_control() -> None:
+    lines = [
+        "| point | before | kn x | sigma_xy at 0, 0.1, 0.25, 0.5, 1 of the strain | "
+        "ratio to kn x 1 | share of the imposed stress held |",
+        "|---|---|---|---|---|---|",
+    ]
+    with open(RATE_CONTROL) as handle:
+        for row in csv.DictReader(handle):
+            stresses = ", ".join(f"{float(row[f'sigma_xy_at_{f}']):.3g}"
+                                 for f in ("0", "0.1", "0.25", "0.5", "1"))  # fmt: skip
+            before = f"{row['status_before']} at {float(row['from_strain']):.3g}"
+            ratios = f"{float(row['ratio_to_first']):.2f} | {float(row['held']):.3g}"
+            lines.append(
+                f"| {row['point']} | {before} | {float(row['factor']):g} | {stresses} | {ratios} |"
+            )
+    TABLES["rate"] = lines
+
+
 def main() -> None:
     """Print the tables and write cells.csv and the two figures."""
     OUT.mkdir(parents=True, exist_ok=True)
@@ -159,11 +285,15 @@ def main() -> None:
         spent = [r.cpu_minutes for r in runs if math.isfinite(r.cpu_minutes)]
         print(f"  {name}: {sum(spent) / 60:.2f} h over {len(spent)} of {len(runs)} runs")
     if "jam-convergence" in parts:
-        print("\nconvergence of the N = 500 jams (seed 1, one setting changed each):")
-        for run in sorted(parts["jam-convergence"], key=lambda r: (r.phi, r.mu, r.sigma)):
-            print(f"  {run.point_id}: {run.status} at strain {run.strain:.4g}")
+        _print_convergence(parts["jam-convergence"], parts.get("jamming-line", []))
+    if RATE_CONTROL.is_file():
+        _print_rate_control()
+    for name, lines in TABLES.items():
+        print(f"\n{name}:\n" + "\n".join(lines))
     _flow_curves(parts)
     _jam_strains(grouped)
+    if "--update-report" in sys.argv[1:]:
+        _update_report()
 
 
 if __name__ == "__main__":
