@@ -6,10 +6,11 @@ Constructed outcomes, so every verdict and number is exact.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
-from workflows.figures.jamming_line import Outcome, _outcome, cells, n3j_sizes
+from workflows.figures.jamming_line import Outcome, _outcome, cells, n3j_sizes, store_outcomes
 
 
 def _run(status, strain, n=1000, seed=1, eta=math.nan, err=math.nan, n_3_last=math.nan):
@@ -52,3 +53,15 @@ def test_a_run_cut_short_is_truncated_not_flowing():
 def test_the_seed_n3j_as_loops_or_as_edges():
     # n_3 / N = 0.05: 150 loops at N = 3000, 150 edges (50 loops) at N = 1000
     assert n3j_sizes(0.05) == pytest.approx({"loops": 3000.0, "edges": 1000.0})
+
+
+def test_a_committed_store_reads_as_outcomes_with_the_last_n3():
+    # the N = 200 implicit store: the eight points the explicit springs left truncated,
+    # every one jammed by its threshold before strain 7
+    store = Path(__file__).parents[1] / "docs" / "sweeps" / "seed-small-implicit"
+    runs = store_outcomes(store)
+    assert len(runs) == 8 and {r.n for r in runs} == {200} and {r.seed for r in runs} == {1}
+    jammed = [r for r in runs if r.status == "jammed"]
+    assert len(jammed) == 8 and all(r.n_3_last > 0 and r.strain < 7.0 for r in jammed)
+    mu10 = cells(jammed)[0.78, 10.0, 30.0, 200]
+    assert mu10.verdict == "1 of 1 jammed (at 0.24)"

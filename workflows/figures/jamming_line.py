@@ -3,8 +3,8 @@
 A verdict on a state rests on every run of it, never on a fraction of one: "k of M
 runs jammed within the first S strain units", with each jam strain (docs/reproduction.md,
 "The jamming line at N = 1000 and 2000"). The runs come from sweep stores (the
-jamming-line store, the N = 500 store, the convergence study) and from results tables
-(the N = 200 sweeps); each run is an :class:`Outcome`, and :func:`cells` groups them
+jamming-line store, the N = 200 and N = 500 stores, the convergence study); each run
+is an :class:`Outcome`, and :func:`cells` groups them
 by state and N.
 """
 
@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from workflows.figures.checks import point_records, series
-from workflows.sweep.table import UNDECIDED, read_table
+from workflows.sweep.table import UNDECIDED
 
-__all__ = ["Cell", "Outcome", "cells", "n3j_sizes", "store_outcomes", "table_outcomes"]
+__all__ = ["Cell", "Outcome", "cells", "n3j_sizes", "store_outcomes"]
 
 #: n_3 per particle at N = 500, the range of the N = 500 report (claim 10)
 N3_PER_PARTICLE_N500 = (0.047, 0.052)
@@ -107,13 +107,6 @@ def store_outcomes(store: str | Path, source: str | None = None) -> list[Outcome
         last = float(n_3[-1]) if len(n_3) else math.nan
         found.append(_outcome(row, source or store.name, last))
     return found
-
-
-def table_outcomes(path: str | Path, source: str | None = None) -> list[Outcome]:
-    """Every row of a results table (a sweep's CSV) as an outcome (no last n_3)."""
-    table = read_table(path)
-    rows = [{k: v[i] for k, v in table.items()} for i in range(len(table["point_id"]))]
-    return [_outcome(row, source or Path(path).stem, math.nan) for row in rows]
 
 
 @dataclass
