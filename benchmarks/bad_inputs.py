@@ -475,7 +475,23 @@ def lfdem_cut(folder: Path) -> Outcome:
     return Outcome(result.returncode, first_line(result.stderr), listing(folder / "out"), ok)
 
 
+def _cpu_seconds(pid: int) -> float | None:
+    """CPU seconds (user + system) process ``pid`` has used, from /proc (None elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def packing_sigint(folder: Path) -> Outcome:
+    """Ctrl-C in a packing build: exit 130 within 1.5 CPU seconds of the process.
+
+    The latency that matters is the work the process does after the signal (it once
+    ignored Ctrl-C for minutes of CPU), so it is counted in the process's own CPU
+    time where /proc has it: on a loaded machine the wall clock adds the time the
+    process waited for a core.
+    """
     scene = scene_file(folder, particles={"n": 200000, "area_fraction": 0.82})
     process = subprocess.Popen(
         preexec_fn=default_sigint,
@@ -486,14 +502,21 @@ def packing_sigint(folder: Path) -> Outcome:
         text=True,
     )
     time.sleep(5.0)  # imports, then into the build
-    sent = time.monotonic()
+    sent, cpu_sent = time.monotonic(), _cpu_seconds(process.pid)
     process.send_signal(signal.SIGINT)
+    cpu_last = cpu_sent
+    while process.poll() is None and time.monotonic() - sent < 300:
+        cpu_last = _cpu_seconds(process.pid) or cpu_last
+        time.sleep(0.01)
     _, stderr = process.communicate(timeout=300)
     latency = time.monotonic() - sent
-    ok = process.returncode == 130 and latency < 1.5
-    return Outcome(
-        process.returncode, f"{first_line(stderr)} ({latency:.2f} s after SIGINT)", "-", ok
-    )
+    if cpu_sent is None or cpu_last is None:
+        spent, clock = latency, "s"
+    else:
+        spent, clock = cpu_last - cpu_sent, "CPU s"
+    ok = process.returncode == 130 and spent < 1.5
+    line = f"{first_line(stderr)} ({spent:.2f} {clock}, {latency:.2f} s after SIGINT)"
+    return Outcome(process.returncode, line, "-", ok)
 
 
 def sweep_text(text: str) -> Callable[[Path], Outcome]:
