@@ -6,9 +6,13 @@ fixtures live in ``conftest.py``.
 
 from __future__ import annotations
 
+import contextlib
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from framework.box import LeesEdwardsBox
@@ -166,3 +170,18 @@ def scalar_rows(rows, entity):
         for k, row in rows.items()
         if k[0] == entity and k[2] is not None
     }
+
+
+@contextlib.contextmanager
+def local_cluster(n_workers: int) -> Iterator:
+    """A Dask LocalCluster of ``n_workers`` one-thread processes and no dashboard."""
+    distributed = pytest.importorskip("distributed")
+    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        cluster = distributed.LocalCluster(
+            n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+    try:
+        yield cluster
+    finally:
+        cluster.close()

@@ -14,13 +14,12 @@ import json
 import math
 import shutil
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from helpers import clm_models
+from helpers import clm_models, local_cluster
 
 from framework.checkpoint import read_checkpoint
 from framework.config import load_scene
@@ -68,14 +67,8 @@ def tiny_sweep(**changes):
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
-    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
-        warnings.filterwarnings("ignore", message="Port .* is already in use")
-        local = distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-    yield local
-    local.close()
+    with local_cluster(2) as local:
+        yield local
 
 
 @pytest.fixture(scope="module")

@@ -11,12 +11,11 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import clm_models
+from helpers import clm_models, local_cluster
 
 from observers.log_reader import read_run
 from workflows.sweep.driver import run_sweep
@@ -59,14 +58,8 @@ def sweep(strain, scene=SCENE, **changes):
 @pytest.fixture(scope="module")
 def client():
     distributed = pytest.importorskip("distributed")
-    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
-        warnings.filterwarnings("ignore", message="Port .* is already in use")
-        cluster = distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-    with distributed.Client(cluster) as connected:
+    with local_cluster(2) as cluster, distributed.Client(cluster) as connected:
         yield connected
-    cluster.close()
 
 
 def digests(folder: Path) -> dict[str, str]:

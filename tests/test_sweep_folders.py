@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import socket
 import time
-import warnings
 
 import pytest
 import yaml
-from helpers import small_contact_scene
+from helpers import local_cluster, small_contact_scene
 
 import workflows.sweep.driver as driver
 from workflows.cli import main, make_parser
@@ -31,14 +30,8 @@ SWEEP = {
 @pytest.fixture(scope="module")
 def client():
     distributed = pytest.importorskip("distributed")
-    with warnings.catch_warnings():  # port 8787 taken by another cluster on the machine
-        warnings.filterwarnings("ignore", message="Port .* is already in use")
-        cluster = distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-    with distributed.Client(cluster) as connected:
+    with local_cluster(1) as cluster, distributed.Client(cluster) as connected:
         yield connected
-    cluster.close()
 
 
 def test_a_second_sweep_on_a_held_folder_is_refused_and_the_first_finishes(
