@@ -154,22 +154,31 @@ INFINITE_STRESS = dump(control={"type": "stress", "stress": "INF"}).replace(
 )
 
 
+def start_until(folder: Path, args: list[str], ready: Callable[[], bool]) -> subprocess.Popen:
+    """Start ``loopdem ARGS`` in ``folder`` and wait (at most 120 s) until ``ready()``."""
+    process = subprocess.Popen(
+        command(*args),
+        preexec_fn=default_sigint,
+        cwd=folder,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 120
+    while not ready() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return process
+
+
 def while_running(*args: str) -> Callable[[Path], Outcome]:
     """A second command into the folder of a run that is going on: refused naming its PID."""
 
     def case(folder: Path) -> Outcome:
         scene = scene_file(folder, run={"strain": 50.0})
-        first = subprocess.Popen(
-            command("run", str(scene), "--out", "out", "--no-progress"),
-            preexec_fn=default_sigint,
-            cwd=folder,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
+        rows = folder / "out" / "rheology.csv"
+        first = start_until(
+            folder, ["run", str(scene), "--out", "out", "--no-progress"], rows.exists
         )
         try:
-            deadline = time.monotonic() + 120
-            while not (folder / "out" / "rheology.csv").exists() and time.monotonic() < deadline:
-                time.sleep(0.05)
             second = run(folder, *[str(scene) if a == "SCENE" else a for a in args])
         finally:
             first.send_signal(signal.SIGINT)
@@ -256,18 +265,13 @@ def sweep_yaml(folder: Path, strain: float) -> Path:
 def two_sweeps(folder: Path) -> Outcome:
     """A second sweep on the --out of a live one: refused at once naming it; the first unharmed."""
     sweep = sweep_yaml(folder, 50.0)
-    first = subprocess.Popen(
-        command("sweep", str(sweep), "--out", "out", "--no-progress"),
-        preexec_fn=default_sigint,
-        cwd=folder,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+    points = folder / "out" / "points"
+    first = start_until(
+        folder,
+        ["sweep", str(sweep), "--out", "out", "--no-progress"],
+        lambda: bool(list(points.glob("*/rheology.csv"))),
     )
     try:
-        deadline = time.monotonic() + 120
-        rows = folder / "out" / "points"
-        while not list(rows.glob("*/rheology.csv")) and time.monotonic() < deadline:
-            time.sleep(0.1)
         started = time.monotonic()
         second = run(folder, "sweep", str(sweep), "--out", "out", "--no-progress")
         seconds = time.monotonic() - started
