@@ -1,0 +1,79 @@
+"""What keeps a still-looking state from passing the standstill test? Count the restarts.
+
+A point that ends ``undecided (creeping)`` with its strain frozen has had every
+standstill window restarted (PHYSICS.md §8.8) by the strain, a non-affine
+displacement or a contact made or broken. This script continues the point's last
+checkpoint with the same scene (no observers), runs the standstill detector of the
+scene over ``--steps`` steps and prints the strain and time advanced, the restarts by
+cause, and for the steps where contacts were made or broken their number and the
+reduced gaps [a_bar] of the pairs that changed. The same pairs at the same gaps
+changing on a fixed cycle is a limit cycle of the step at contacts that carry almost
+no force, not a rearrangement (docs/reproduction.md, "The jamming line at N = 1000
+and 2000").
+
+Run::
+
+    python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 3000
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from framework.checkpoint import read_checkpoint
+from framework.config import load_scene
+from framework.jamming import StandstillDetector
+from workflows.build import build_simulation, jam_criterion
+
+#: how many steps with contact changes are printed
+SHOWN = 9
+
+
+def main() -> None:
+    """Continue the checkpoint and print what restarted the standstill windows."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
+    parser.add_argument("--steps", type=int, default=3000)
+    args = parser.parse_args()
+    scene = load_scene(f"{args.folder}/scene.yaml", {"observers": [], "run.checkpoints": False})
+    criterion = jam_criterion(scene)
+    if criterion is None or not hasattr(criterion, "window"):
+        raise SystemExit(f"{args.folder}: the scene has no standstill test (run.jam_test)")
+    sim = build_simulation(scene)
+    sim.load_state_dict(read_checkpoint(args.folder).arrays)
+    detector = StandstillDetector(criterion, sim.state)  # type: ignore[arg-type]
+    strain0, time0, n = sim.state.strain, sim.state.time, sim.state.n_particles
+    before = set(sim.state.contacts.keys.tolist())
+    steps_sizes, changes = [], []
+    for k in range(args.steps):
+        sim.step()
+        steps_sizes.append(sim.last_dt)
+        now = set(sim.state.contacts.keys.tolist())
+        changed = (now - before) | (before - now)
+        if changed:
+            pairs = sim.pairs
+            keys = (pairs.i * n + pairs.j).tolist()
+            gaps = dict(zip(keys, pairs.reduced_gap.tolist(), strict=True))
+            shown = sorted(gaps.get(key, np.nan) for key in changed)
+            changes.append((k, len(now - before), len(before - now), shown))
+        before = now
+        detector.observe(sim.state)
+    record = detector.record
+    print(
+        f"{args.steps} steps from strain {strain0:.6g}: strain +{sim.state.strain - strain0:.3g},"
+        f" time +{sim.state.time - time0:.4g} (step median {np.median(steps_sizes):.3g})"
+    )
+    print(
+        f"restarts by cause {record.restarts}; longest still span {record.longest:.3g} over "
+        f"{record.longest_steps} steps; window {detector.window:.4g}"
+    )
+    print(f"steps with a contact made or broken: {len(changes)}")
+    for k, made, broken, changed_gaps in changes[:SHOWN]:
+        largest = max((abs(g) for g in changed_gaps), default=0.0)
+        print(f"  step {k}: {made} made, {broken} broken, |gap| <= {largest:.2g} a_bar")
+
+
+if __name__ == "__main__":
+    main()
