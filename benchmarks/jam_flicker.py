@@ -9,7 +9,10 @@ cause, and for the steps where contacts were made or broken their number and the
 reduced gaps [a_bar] of the pairs that changed. The same pairs at the same gaps
 changing on a fixed cycle is a limit cycle of the step at contacts that carry almost
 no force, not a rearrangement (docs/reproduction.md, "The jamming line at N = 1000
-and 2000").
+and 2000"). With ``--frictional`` a second detector sees only the frictional contacts
+(those above the critical load, the network the loops are read from) and the script
+says at which step, if any, that detector passes: the state is then jammed in every
+respect but the flicker of contacts that carry less than the critical load.
 
 Run::
 
@@ -19,16 +22,28 @@ Run::
 from __future__ import annotations
 
 import argparse
+from types import SimpleNamespace
 
 import numpy as np
 
 from framework.checkpoint import read_checkpoint
 from framework.config import load_scene
 from framework.jamming import StandstillDetector
+from framework.state import NOT_FRICTIONAL, State
 from workflows.build import build_simulation, jam_criterion
 
 #: how many steps with contact changes are printed
 SHOWN = 9
+
+
+def frictional_view(state: State) -> SimpleNamespace:
+    """The state as the standstill detector reads it, with only its frictional contacts."""
+    frictional = state.contacts.friction_state != NOT_FRICTIONAL
+    contacts = SimpleNamespace(keys=state.contacts.keys[frictional])
+    return SimpleNamespace(
+        time=state.time, strain=state.strain, positions=state.positions, box=state.box,
+        contacts=contacts,
+    )  # fmt: skip
 
 
 def main() -> None:
@@ -36,6 +51,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
     parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--frictional", action="store_true",
+                        help="also judge with the frictional contacts only")  # fmt: skip
     args = parser.parse_args()
     scene = load_scene(f"{args.folder}/scene.yaml", {"observers": [], "run.checkpoints": False})
     criterion = jam_criterion(scene)
@@ -44,6 +61,8 @@ def main() -> None:
     sim = build_simulation(scene)
     sim.load_state_dict(read_checkpoint(args.folder).arrays)
     detector = StandstillDetector(criterion, sim.state)  # type: ignore[arg-type]
+    frictional = StandstillDetector(criterion, frictional_view(sim.state))  # type: ignore[arg-type]
+    passed: int | None = None
     strain0, time0, n = sim.state.strain, sim.state.time, sim.state.n_particles
     before = set(sim.state.contacts.keys.tolist())
     steps_sizes, changes = [], []
@@ -60,6 +79,9 @@ def main() -> None:
             changes.append((k, len(now - before), len(before - now), shown))
         before = now
         detector.observe(sim.state)
+        if args.frictional and passed is None:
+            if frictional.observe(frictional_view(sim.state)):  # type: ignore[arg-type]
+                passed = k
     record = detector.record
     print(
         f"{args.steps} steps from strain {strain0:.6g}: strain +{sim.state.strain - strain0:.3g},"
@@ -69,6 +91,10 @@ def main() -> None:
         f"restarts by cause {record.restarts}; longest still span {record.longest:.3g} over "
         f"{record.longest_steps} steps; window {detector.window:.4g}"
     )
+    if args.frictional:
+        seen = frictional.record
+        verdict = "never passed" if passed is None else f"passed at step {passed}"
+        print(f"frictional contacts only: {verdict}; restarts {seen.restarts}")
     print(f"steps with a contact made or broken: {len(changes)}")
     for k, made, broken, changed_gaps in changes[:SHOWN]:
         largest = max((abs(g) for g in changed_gaps), default=0.0)
