@@ -866,3 +866,16 @@ def test_a_point_stopped_in_another_clone_continues_from_the_store(tmp_path, cli
     assert {k: again.rows[0][k] for k in keys} == {k: whole.rows[0][k] for k in keys}
     assert not progress.exists()  # finished: stored, the in-progress copy dropped
     assert (store / "points" / f"{point_id}.json").is_file()
+
+
+def test_an_undecided_point_leaves_no_in_progress_checkpoint_in_the_store(tmp_path, client):
+    # an undecided (creeping) point has its result: the store keeps its row and records,
+    # and its checkpoint is not kept as one to continue (a clone would rerun nothing)
+    run = {"strain": 0.02, "jam_test": "standstill", "budget_steps": 20}
+    scene = {**TINY_SCENE, "run": run}
+    stored = tiny_sweep(scene=scene, grid={"control.stress": [3.0]}, store=str(tmp_path / "s"))
+    result = run_sweep(stored, tmp_path / "out", client=client, progress=False)
+    (row,) = result.rows
+    assert row["status"] == "undecided (creeping)"
+    assert (tmp_path / "s" / "points" / f"{row['point_id']}.json").is_file()
+    assert not list((tmp_path / "s").glob("in-progress/*.npz"))

@@ -71,6 +71,9 @@ class SweepResult:
     wall_s: float = 0.0
 
 
+#: the statuses of a point that has its result (stored; no in-progress checkpoint)
+FINISHED = ("completed", "jammed", UNDECIDED)
+
 def _update_store(
     sweep: SweepConfig,
     points: Sequence[SweepPoint],
@@ -83,8 +86,7 @@ def _update_store(
         return
     for point in points:
         row = rows.get(point.id)
-        finished = ("completed", "jammed", UNDECIDED)
-        if point.id in stored or row is None or row.get("status") not in finished:
+        if point.id in stored or row is None or row.get("status") not in FINISHED:
             continue
         folder = out / "points" / point.id
         marker = folder / DONE_FILE
@@ -110,7 +112,7 @@ def _save_progress(
     if sweep.store is None:
         return
     for point in points:
-        if rows.get(point.id, {}).get("status") not in ("completed", "jammed"):
+        if rows.get(point.id, {}).get("status") not in FINISHED:
             sweep_store.save_progress(sweep.store, point.id, out / "points" / point.id)
 
 
