@@ -74,6 +74,7 @@ class SweepResult:
 #: the statuses of a point that has its result (stored; no in-progress checkpoint)
 FINISHED = ("completed", "jammed", UNDECIDED)
 
+
 def _update_store(
     sweep: SweepConfig,
     points: Sequence[SweepPoint],
