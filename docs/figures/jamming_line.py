@@ -223,7 +223,7 @@ def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
         )
         scene = record["row"].get("scene") or _scene_of(run.point_id)
         state = f"phi {run.phi:g}, mu {run.mu:g}, sigma~ {run.sigma:g}"
-        base = baseline.get((run.phi, run.mu, run.sigma))
+        base = baseline.pop((run.phi, run.mu, run.sigma), None)  # once per state
         if base is not None:
             numbers = f"{base.status} | {base.strain:.4g} | {base.cpu_minutes:.1f}"
             lines.append(
