@@ -83,15 +83,11 @@ def _by_state(outcomes: list[Outcome]) -> dict[tuple[float, float, float, int], 
 
 def _planned() -> dict[tuple[float, float, float, int], list[str]]:
     """The point ids of every cell of the jamming-line sweep file."""
-    from workflows.sweep.points import expand
-    from workflows.sweep.spec import load_sweep
-
     planned: dict[tuple[float, float, float, int], list[str]] = {}
-    for point in expand(load_sweep(ROOT / "configs" / "sweeps" / "jamming-line.yaml")):
-        scene = point.scene
+    for point_id, scene in _scenes(ROOT / "configs" / "sweeps" / "jamming-line.yaml").items():
         key = (scene.particles.area_fraction, scene.models[2].friction.mu,
                scene.control.stress, scene.particles.n)  # fmt: skip
-        planned.setdefault(key, []).append(point.id)
+        planned.setdefault(key, []).append(point_id)
     return planned
 
 
@@ -210,18 +206,14 @@ def _setting(run: Outcome, scene: dict) -> str:
 
 
 def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
-    import json
-
+    scenes = _scenes(ROOT / "configs" / "studies" / "jam_convergence.yaml")
     lines = [
         "| state (N = 500, seed 1) | setting | outcome | strain | CPU min |",
         "|---|---|---|---|---|",
     ]
     baseline = {(r.phi, r.mu, r.sigma): r for r in line if r.n == 500 and r.seed == 1}
     for run in sorted(runs, key=lambda r: JAM_STATES.index((r.phi, r.mu, r.sigma))):
-        record = json.loads(
-            (SWEEPS / "jam-convergence" / "points" / f"{run.point_id}.json").read_text()
-        )
-        scene = record["row"].get("scene") or _scene_of(run.point_id)
+        scene = scenes[run.point_id].model_dump()
         state = f"phi {run.phi:g}, mu {run.mu:g}, sigma~ {run.sigma:g}"
         base = baseline.pop((run.phi, run.mu, run.sigma), None)  # once per state
         if base is not None:
@@ -234,15 +226,12 @@ def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
     TABLES["convergence"] = lines
 
 
-def _scene_of(point_id: str) -> dict:
-    """The resolved scene of a convergence point, from its sweep file."""
+def _scenes(sweep_file: Path) -> dict:
+    """The resolved scene of every point of a sweep file, by point id."""
     from workflows.sweep.points import expand
     from workflows.sweep.spec import load_sweep
 
-    for point in expand(load_sweep(ROOT / "configs" / "studies" / "jam_convergence.yaml")):
-        if point.id == point_id:
-            return point.scene.model_dump()
-    raise KeyError(point_id)
+    return {point.id: point.scene for point in expand(load_sweep(sweep_file))}
 
 
 def _print_rate_control() -> None:
