@@ -63,6 +63,7 @@ def main() -> None:
     detector = StandstillDetector(criterion, sim.state)  # type: ignore[arg-type]
     frictional = StandstillDetector(criterion, frictional_view(sim.state))  # type: ignore[arg-type]
     passed: int | None = None
+    jammed: int | None = None
     strain0, time0, n = sim.state.strain, sim.state.time, sim.state.n_particles
     before = set(sim.state.contacts.keys.tolist())
     steps_sizes, changes = [], []
@@ -78,7 +79,8 @@ def main() -> None:
             shown = sorted(gaps.get(key, np.nan) for key in changed)
             changes.append((k, len(now - before), len(before - now), shown))
         before = now
-        detector.observe(sim.state)
+        if detector.observe(sim.state) and jammed is None:
+            jammed = k
         if args.frictional and passed is None:
             if frictional.observe(frictional_view(sim.state)):  # type: ignore[arg-type]
                 passed = k
@@ -89,8 +91,12 @@ def main() -> None:
     )
     print(
         f"restarts by cause {record.restarts}; longest still span {record.longest:.3g} over "
-        f"{record.longest_steps} steps; window {detector.window:.4g}"
+        f"{record.longest_steps} steps (period {record.longest_period}); window {detector.window:.4g}"
     )
+    verdict = "never passed" if jammed is None else (
+        f"passed at step {jammed} with period {detector.period}"
+    )
+    print(f"the standstill test (cycles up to {criterion.cycle} steps): {verdict}")
     if args.frictional:
         seen = frictional.record
         verdict = "never passed" if passed is None else f"passed at step {passed}"

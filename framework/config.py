@@ -259,6 +259,12 @@ class RunConfig(_Strict):
     jam_still_displacement: float = Field(
         1e-3, gt=0.0, description="standstill: largest non-affine displacement [a] in the window"
     )
+    jam_still_cycle: int = Field(
+        4,
+        ge=1,
+        description="standstill: longest cycle of the step [steps] that counts as standing "
+        "still (each step against the state whole periods before it; 1: no cycle)",
+    )
     budget_steps: int | None = Field(
         None,
         gt=0,
@@ -594,6 +600,7 @@ IDENTITY_NEUTRAL_DEFAULTS: dict[tuple[str, ...], Any] = {
     ("run", "jam_window"): None,
     ("run", "jam_still_strain"): 1e-5,
     ("run", "jam_still_displacement"): 1e-3,
+    ("run", "jam_still_cycle"): 4,
     ("run", "budget_steps"): None,
     ("run", "budget_cpu_minutes"): None,
     ("observers", "rerun", "scalars_every"): None,

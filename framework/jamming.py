@@ -5,7 +5,9 @@ the state: over a window of ``W`` time units, long against the slowest relaxatio
 a contact (:func:`standstill_window`, PHYSICS.md §8.8), the strain stays within
 ``1e-5`` of its value at the window's start, every particle's non-affine
 displacement within ``1e-3 a`` and the set of contacts is the same at every step
-(none made, none broken). The older :class:`JamCriterion` (``run.jam_test:
+(none made, none broken); or the same holds for every step against the state a whole
+number of periods before it, for a period of up to ``cycle`` steps (a limit cycle of
+the step, not of the physics). The older :class:`JamCriterion` (``run.jam_test:
 viscosity``, the default that keeps the committed scenes' meaning) is a viscosity
 threshold, described next.
 
@@ -41,6 +43,10 @@ WINDOW_RELAXATIONS = 1000.0
 #: of a still state grows to ``1e6 / kn``, longer than the window: a window of one or
 #: two steps would test nothing).
 MIN_WINDOW_STEPS = 100
+#: The longest limit cycle of the step [steps] the standstill test looks through: the
+#: implicit-spring step of a still state cycles with period 2 or 3 on contacts at
+#: ``|gap| < 1e-4 a`` (docs/reproduction.md, "The jamming line at N = 1000 and 2000").
+MAX_STEP_CYCLE = 4
 
 
 @dataclass(frozen=True)
@@ -194,12 +200,21 @@ class StandstillCriterion:
         Largest net non-affine displacement of any particle within the window [a].
     min_steps : int
         Fewest steps the window spans.
+    cycle : int
+        Longest period [steps] of a limit cycle of the step that counts as standing
+        still: with period ``p`` each step is compared with the state a whole number of
+        periods before it, at the window's start (``p = 1``: every step with the
+        window's first state). A still state seen through a step that is not converged
+        (implicit springs at a step of 1e2-1e3 relaxation times) returns to itself
+        every two or three steps while contacts at ``|gap| < 1e-4 a`` are made and
+        broken in between (PHYSICS.md §8.8); 1 turns the cycle test off.
     """
 
     window: float
     strain: float = 1e-5
     displacement: float = 1e-3
     min_steps: int = MIN_WINDOW_STEPS
+    cycle: int = MAX_STEP_CYCLE
 
     def __post_init__(self) -> None:
         for name in ("window", "strain", "displacement"):
@@ -207,6 +222,8 @@ class StandstillCriterion:
                 raise ValueError(f"standstill {name} must be > 0, got {getattr(self, name)}")
         if self.min_steps < 1:
             raise ValueError(f"standstill min_steps must be >= 1, got {self.min_steps}")
+        if self.cycle < 1:
+            raise ValueError(f"standstill cycle must be >= 1 step, got {self.cycle}")
 
 
 @dataclass
@@ -216,12 +233,16 @@ class StandstillRecord:
     Attributes
     ----------
     restarts : dict
-        Windows restarted because the strain moved (``strain``), a particle moved
-        (``displacement``) or a contact was made or broken (``contacts``).
+        Windows of period 1 (each step against the window's first state) restarted
+        because the strain moved (``strain``), a particle moved (``displacement``) or
+        a contact was made or broken (``contacts``).
     longest : float
-        The longest span [1/gd0] over which all three held.
+        The longest span [1/gd0] over which all three held, at any period.
     longest_steps : int
         Its steps.
+    longest_period : int
+        Its period [steps] (1: the state itself stood still; 2 or more: it returned to
+        itself on a cycle of the step).
     """
 
     restarts: dict[str, int] = field(
@@ -229,6 +250,37 @@ class StandstillRecord:
     )
     longest: float = 0.0
     longest_steps: int = 0
+    longest_period: int = 1
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    """What the detector compares of one state: clocks, positions [a] and contact keys."""
+
+    time: float
+    strain: float
+    positions: np.ndarray
+    keys: np.ndarray
+
+    @classmethod
+    def of(cls, state: State) -> _Snapshot:
+        return cls(state.time, state.strain, state.positions.copy(), state.contacts.keys.copy())
+
+
+class _CycleWindow:
+    """A standstill window of one period ``p``: its first ``p`` states and its step count."""
+
+    def __init__(self, anchors: list[_Snapshot]) -> None:
+        self.anchors = anchors
+        self.steps = len(anchors) - 1  # steps since the window's first state
+
+    @property
+    def start(self) -> _Snapshot:
+        return self.anchors[0]
+
+    def anchor(self) -> _Snapshot:
+        """The state a whole number of periods before the current step."""
+        return self.anchors[self.steps % len(self.anchors)]
 
 
 class StandstillDetector:
@@ -238,12 +290,16 @@ class StandstillDetector:
     displacement ``x(t) - x(t0) - (gamma(t) - gamma(t0)) y(t0) e_x`` (Lees-Edwards
     minimal image at the current offset, so a particle that crossed the box counts its
     true travel) and the sorted contact keys. Any of them out of bounds starts a new
-    window at that step.
+    window at that step. A window of period ``p`` (up to the criterion's ``cycle``)
+    compares step ``k`` with the window's state at step ``k0 + (k - k0) mod p``
+    instead, so a limit cycle of the step passes while any net change over the window
+    does not; the test passes when a window of any period spans ``W`` and
+    ``min_steps``.
 
     Parameters
     ----------
     criterion : StandstillCriterion
-        Window and thresholds.
+        Window, thresholds and longest cycle.
     state : State
         The state at the start of the run.
 
@@ -269,54 +325,82 @@ class StandstillDetector:
         self.criterion = criterion
         self.window = criterion.window
         self.record = StandstillRecord()
-        self._restart(state)
+        self._history: deque[_Snapshot] = deque([_Snapshot.of(state)], maxlen=criterion.cycle)
+        self._windows: dict[int, _CycleWindow | None] = dict.fromkeys(
+            range(1, criterion.cycle + 1)
+        )
+        self._windows[1] = _CycleWindow(list(self._history))
+        #: the period [steps] of the window that passed (None until one has)
+        self.period: int | None = None
 
-    def _restart(self, state: State) -> None:
-        self._time = state.time
-        self._strain = state.strain
-        self._positions = state.positions.copy()
-        self._keys = state.contacts.keys.copy()
-        self._steps = 0
+    def nonaffine_displacement(self, state: State, since: _Snapshot | None = None) -> np.ndarray:
+        """(N,) net non-affine displacement [a] of every particle since ``since``.
 
-    def nonaffine_displacement(self, state: State) -> np.ndarray:
-        """(N,) net non-affine displacement [a] of every particle since the window's start."""
-        separation, _ = state.box.minimal_image(state.positions - self._positions)
-        separation[:, 0] -= (state.strain - self._strain) * self._positions[:, 1]
+        ``since`` defaults to the first state of the period-1 window.
+        """
+        if since is None:
+            window = self._windows[1]
+            assert window is not None
+            since = window.start
+        separation, _ = state.box.minimal_image(state.positions - since.positions)
+        separation[:, 0] -= (state.strain - since.strain) * since.positions[:, 1]
         separation[:, 0] -= state.box.lx * np.floor(separation[:, 0] / state.box.lx + 0.5)
         return np.hypot(separation[:, 0], separation[:, 1])
 
+    def _departure(self, state: State, anchor: _Snapshot) -> str | None:
+        """Which bound ``state`` breaks against ``anchor`` (None: none)."""
+        criterion = self.criterion
+        if abs(state.strain - anchor.strain) >= criterion.strain:
+            return "strain"
+        if not np.array_equal(state.contacts.keys, anchor.keys):
+            return "contacts"
+        if np.max(self.nonaffine_displacement(state, anchor)) >= criterion.displacement:
+            return "displacement"
+        return None
+
     def observe(self, state: State) -> bool:
         """Record the state after a step; True when it stood still for a whole window."""
-        criterion = self.criterion
-        self._steps += 1
-        cause = None
-        if abs(state.strain - self._strain) >= criterion.strain:
-            cause = "strain"
-        elif not np.array_equal(state.contacts.keys, self._keys):
-            cause = "contacts"
-        elif np.max(self.nonaffine_displacement(state)) >= criterion.displacement:
-            cause = "displacement"
-        if cause is not None:
-            self.record.restarts[cause] += 1
-            self._restart(state)
-            return False
-        span = state.time - self._time
-        if span > self.record.longest:
-            self.record.longest, self.record.longest_steps = span, self._steps
-        return span >= self.window and self._steps >= criterion.min_steps
+        self._history.append(_Snapshot.of(state))
+        passed = False
+        for period, window in self._windows.items():
+            if window is None:
+                if len(self._history) == period:  # the period's first states are known
+                    self._windows[period] = _CycleWindow(list(self._history))
+                continue
+            window.steps += 1
+            cause = self._departure(state, window.anchor())
+            if cause is not None:
+                if period == 1:
+                    self.record.restarts[cause] += 1
+                self._windows[period] = _CycleWindow(list(self._history)[-period:])
+                continue
+            span = state.time - window.start.time
+            if span > self.record.longest:
+                self.record.longest, self.record.longest_steps = span, window.steps
+                self.record.longest_period = period
+            if not passed and span >= self.window and window.steps >= self.criterion.min_steps:
+                passed, self.period = True, period
+        return passed
 
     @property
     def still_since(self) -> tuple[float, float]:
-        """Time and strain at the start of the current window."""
-        return self._time, self._strain
+        """Time and strain at the start of the window that passed (else of period 1)."""
+        window = self._windows[self.period or 1]
+        assert window is not None
+        return window.start.time, window.start.strain
 
     def describe(self) -> str:
         """Why the run counts as jammed (the run summary's message)."""
+        cycle = (
+            f", returning to itself every {self.period} steps (a cycle of the step)"
+            if self.period is not None and self.period > 1
+            else ""
+        )
         return (
             f"standing still for {self.window:.4g} time units (at least "
             f"{self.criterion.min_steps} steps): strain within {self.criterion.strain:g}, "
             f"every non-affine displacement within {self.criterion.displacement:g} a, "
-            "no contact made or broken"
+            f"no contact made or broken{cycle}"
         )
 
 

@@ -137,11 +137,62 @@ def test_a_contact_made_and_broken_within_the_window_restarts_it():
     assert detector.record.restarts["contacts"] > 0
 
 
+def _cycling(state, k, period, amplitude=2e-3):
+    """One step of a still state seen through a step with a limit cycle of ``period``.
+
+    On one step of each period contact 2-3 (key 11) is made and particle 3 sits
+    ``amplitude`` a off its place: the flicker the implicit step shows on near-zero
+    gaps (docs/reproduction.md, "The jamming line at N = 1000 and 2000").
+    """
+    on = k % period == 1
+    state.contacts.keys = np.array([1, 11] if on else [1], dtype=np.int64)
+    state.positions[3, 1] = 19.5 + (amplitude if on else 0.0)
+
+
+def test_a_still_state_on_a_cycle_of_the_step_is_jammed_with_its_period():
+    for period in (2, 3, 4):
+        state = _static_state()
+        detector = StandstillDetector(StandstillCriterion(window=10.0, min_steps=50), state)
+        verdicts = []
+        for k in range(300):
+            _advance(state, 0.1, strain_rate=0.0)
+            _cycling(state, k, period)
+            verdicts.append(detector.observe(state))
+        # every step of period 1 restarts on the contact, so only the cycle can pass; its
+        # window starts within the first period (where the start state, which is not on
+        # the cycle, drops out of its first states) and spans 10 time units
+        assert 99 <= verdicts.index(True) <= 100 + period, period
+        assert detector.period == period
+        assert detector.record.restarts["contacts"] > 0
+        assert detector.record.longest_period == period
+        assert "every %d steps" % period in detector.describe()
+
+
+def test_a_cycle_that_drifts_or_is_longer_than_the_limit_is_not_jammed():
+    drift = np.zeros((4, 2))
+    drift[2] = [2e-4, 0.0]  # particle 2 creeps 1e-3 a in 5 time units, half a window
+    cases = [(3, 4, drift), (5, 4, None), (3, 1, None)]  # (period, cycle, drift)
+    for period, cycle, creep in cases:
+        state = _static_state()
+        criterion = StandstillCriterion(window=10.0, min_steps=50, cycle=cycle)
+        detector = StandstillDetector(criterion, state)
+        verdicts = []
+        for k in range(600):
+            _advance(state, 0.1, strain_rate=0.0, drift=creep)
+            _cycling(state, k, period)
+            verdicts.append(detector.observe(state))
+        assert not any(verdicts), (period, cycle)
+        assert detector.period is None
+        assert detector.record.longest < 10.0
+
+
 def test_criteria_are_validated():
     with pytest.raises(ValueError, match="window must be > 0"):
         StandstillCriterion(window=0.0)
     with pytest.raises(ValueError, match="min_steps"):
         StandstillCriterion(window=1.0, min_steps=0)
+    with pytest.raises(ValueError, match="cycle must be >= 1 step"):
+        StandstillCriterion(window=1.0, cycle=0)
     with pytest.raises(ValueError, match="budget steps"):
         RunBudget(steps=0)
     with pytest.raises(ValueError, match="kn"):
@@ -172,6 +223,10 @@ def test_scene_keys_build_the_test_and_a_flowing_run_completes():
     criterion = jam_criterion(scene)
     assert isinstance(criterion, StandstillCriterion)
     assert criterion.window == pytest.approx(1.0)  # drag only, kn = 1000
+    assert criterion.cycle == 4
+    data = copy.deepcopy(SCENE)
+    data["run"]["jam_still_cycle"] = 1
+    assert jam_criterion(parse_scene(data)).cycle == 1
     sim = build_simulation(scene)
     assert sim.run(until_strain=0.05).status == "completed"
 

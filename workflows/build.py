@@ -137,7 +137,12 @@ def jam_criterion(scene: SceneConfig) -> JamCriterion | StandstillCriterion | No
                 lubrication[0].regularization if lubrication else None,
                 dashpot.relaxation_time if dashpot is not None else 0.0,
             )
-        return StandstillCriterion(window, run.jam_still_strain, run.jam_still_displacement)
+        return StandstillCriterion(
+            window,
+            run.jam_still_strain,
+            run.jam_still_displacement,
+            cycle=run.jam_still_cycle,
+        )
     if run.jam_viscosity is None:
         return None
     return JamCriterion(run.jam_viscosity, run.jam_strain)
