@@ -14,14 +14,24 @@ and 2000"). With ``--frictional`` a second detector sees only the frictional con
 says at which step, if any, that detector passes: the state is then jammed in every
 respect but the flicker of contacts that carry less than the critical load.
 
+With ``--record CSV`` the verdict of the scene's standstill test over the
+continuation (with its cycle windows, ``run.jam_still_cycle``) goes to one row per
+point of CSV (replacing the point's earlier row): how an ``undecided`` point is
+re-judged from its last checkpoint when the test changed after it ran
+(:func:`workflows.figures.jamming_line.apply_rejudged` reads the rows).
+
 Run::
 
     python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 3000
+    python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 400 \
+        --record docs/figures/jamming-line/rejudged.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -31,6 +41,7 @@ from framework.config import load_scene
 from framework.jamming import StandstillDetector
 from framework.state import NOT_FRICTIONAL, State
 from workflows.build import build_simulation, jam_criterion
+from workflows.figures.jamming_line import record_verdict
 
 #: how many steps with contact changes are printed
 SHOWN = 9
@@ -53,6 +64,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--frictional", action="store_true",
                         help="also judge with the frictional contacts only")  # fmt: skip
+    parser.add_argument("--record", type=Path, help="CSV to write the verdict to")
     args = parser.parse_args()
     scene = load_scene(f"{args.folder}/scene.yaml", {"observers": [], "run.checkpoints": False})
     criterion = jam_criterion(scene)
@@ -67,6 +79,7 @@ def main() -> None:
     strain0, time0, n = sim.state.strain, sim.state.time, sim.state.n_particles
     before = set(sim.state.contacts.keys.tolist())
     steps_sizes, changes = [], []
+    cpu_start = time.process_time()
     for k in range(args.steps):
         sim.step()
         steps_sizes.append(sim.last_dt)
@@ -91,12 +104,27 @@ def main() -> None:
     )
     print(
         f"restarts by cause {record.restarts}; longest still span {record.longest:.3g} over "
-        f"{record.longest_steps} steps (period {record.longest_period}); window {detector.window:.4g}"
+        f"{record.longest_steps} steps (period {record.longest_period}); "
+        f"window {detector.window:.4g}"
     )
-    verdict = "never passed" if jammed is None else (
-        f"passed at step {jammed} with period {detector.period}"
+    verdict = (
+        "never passed"
+        if jammed is None
+        else (f"passed at step {jammed} with period {detector.period}")
     )
     print(f"the standstill test (cycles up to {criterion.cycle} steps): {verdict}")
+    if args.record is not None:
+        record_verdict(args.record, {
+            "point_id": Path(args.folder).name, "strain_from": f"{strain0:.9g}",
+            "time_from": f"{time0:.9g}", "steps": args.steps,
+            "strain_change": f"{sim.state.strain - strain0:.3g}",
+            "time_change": f"{sim.state.time - time0:.6g}",
+            "verdict": "not passed" if jammed is None else "jammed",
+            "passed_at_step": "" if jammed is None else jammed,
+            "period": "" if detector.period is None else detector.period,
+            "cycle": criterion.cycle, "window": f"{detector.window:.6g}",
+            "cpu_s": f"{time.process_time() - cpu_start:.3g}",
+        })  # fmt: skip
     if args.frictional:
         seen = frictional.record
         verdict = "never passed" if passed is None else f"passed at step {passed}"

@@ -265,7 +265,8 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
                          ("run", "jam_viscosity"), ("run", "jam_strain"),
                          ("run", "checkpoints"), ("run", "jam_test"), ("run", "jam_window"),
                          ("run", "jam_still_strain"), ("run", "jam_still_displacement"),
-                         ("run", "jam_still_cycle"), ("run", "budget_steps"), ("run", "budget_cpu_minutes")]:  # fmt: skip
+                         ("run", "jam_still_cycle"), ("run", "budget_steps"),
+                         ("run", "budget_cpu_minutes")]:  # fmt: skip
         del before[section][key]
     assert scene_identity(scene) == before
     assert scene_identity(scene)["observers"][0]["scalars_every"] is None  # mcap's stays

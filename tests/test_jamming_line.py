@@ -10,7 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from workflows.figures.jamming_line import Outcome, _outcome, cells, n3j_sizes, store_outcomes
+from workflows.figures.jamming_line import (
+    RECORD_COLUMNS,
+    Outcome,
+    _outcome,
+    apply_rejudged,
+    cells,
+    n3j_sizes,
+    record_verdict,
+    store_outcomes,
+)
 
 
 def _run(status, strain, n=1000, seed=1, eta=math.nan, err=math.nan, n_3_last=math.nan):
@@ -33,6 +42,29 @@ def test_a_cell_says_how_many_runs_jammed_and_where_the_others_stopped():
     assert cell.flowing_mean("eta_r") == (1.0e4, 3.0e3)
     assert cell.n3_at_jam_per_particle() == [0.05]
     assert grouped[0.78, 10.0, 30.0, 500].verdict == "1 of 1 jammed (at 0.41)"
+
+
+def test_an_undecided_run_rejudged_jammed_counts_as_a_jam_at_most_at_its_strain(tmp_path):
+    verdicts = tmp_path / "rejudged.csv"
+    blank = dict.fromkeys(RECORD_COLUMNS, "")
+    record_verdict(verdicts, {**blank, "point_id": "p3", "strain_from": "1.6", "verdict": "x"})
+    record_verdict(verdicts, {**blank, "point_id": "p3", "strain_from": "1.7", "verdict": "jammed"})
+    record_verdict(verdicts, {**blank, "point_id": "p2", "strain_from": "2", "verdict": "jammed"})
+    record_verdict(
+        verdicts, {**blank, "point_id": "p4", "strain_from": "3", "verdict": "not passed"}
+    )
+    assert verdicts.read_text().count("p3") == 1  # the later row replaced the earlier
+    creeping = "undecided (creeping)"
+    runs = [_run("jammed", 0.81, seed=1), _run("completed", 5.0, seed=2, eta=1e4, err=1e3),
+            _run(creeping, 1.7, seed=3), _run(creeping, 3, seed=4)]  # fmt: skip
+    judged = apply_rejudged(runs, verdicts)
+    assert [r.status for r in judged] == ["jammed", "completed", "jammed", "undecided (creeping)"]
+    assert judged[2].rejudged and judged[2].strain == 1.7 and not judged[0].rejudged
+    cell = cells(judged)[0.78, 10.0, 30.0, 1000]
+    assert cell.verdict == (
+        "2 of 4 jammed (at 0.81, ≤ 1.7 (re-judged)); 1 flowed to 5; 1 undecided (budget spent at 3)"
+    )
+    assert apply_rejudged(runs, tmp_path / "none.csv") == runs
 
 
 def test_two_flowing_runs_average_with_their_errors_combined():

@@ -165,7 +165,7 @@ def test_a_still_state_on_a_cycle_of_the_step_is_jammed_with_its_period():
         assert detector.period == period
         assert detector.record.restarts["contacts"] > 0
         assert detector.record.longest_period == period
-        assert "every %d steps" % period in detector.describe()
+        assert f"every {period} steps" in detector.describe()
 
 
 def test_a_cycle_that_drifts_or_is_longer_than_the_limit_is_not_jammed():

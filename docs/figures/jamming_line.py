@@ -35,6 +35,7 @@ from workflows.figures.jamming_line import (  # noqa: E402
     N3_PER_PARTICLE_N500,
     Cell,
     Outcome,
+    apply_rejudged,
     cells,
     n3j_sizes,
     store_outcomes,
@@ -51,6 +52,8 @@ STATES = [
 ]  # fmt: skip
 JAM_STATES = STATES[:5]
 RATE_CONTROL = ROOT / "docs" / "figures" / "jam_rate_control.csv"
+#: undecided points re-judged from their last checkpoint (benchmarks/jam_flicker.py --record)
+REJUDGED = OUT / "rejudged.csv"
 REPORT = ROOT / "docs" / "reproduction.md"
 #: the markdown tables of this run, by the name of their marker in the report
 TABLES: dict[str, list[str]] = {}
@@ -72,7 +75,7 @@ def _gather() -> dict[str, list[Outcome]]:
     parts: dict[str, list[Outcome]] = {}
     for name in ("jamming-line", "seed-n500", "seed-small-implicit", "jam-convergence"):
         if (SWEEPS / name / "points").is_dir():
-            parts[name] = store_outcomes(SWEEPS / name)
+            parts[name] = apply_rejudged(store_outcomes(SWEEPS / name), REJUDGED)
     return parts
 
 

@@ -10,6 +10,8 @@ by state and N.
 
 from __future__ import annotations
 
+import csv
+import dataclasses
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -21,7 +23,16 @@ import numpy as np
 from workflows.figures.checks import point_records, series
 from workflows.sweep.table import UNDECIDED
 
-__all__ = ["Cell", "Outcome", "cells", "n3j_sizes", "store_outcomes"]
+__all__ = [
+    "RECORD_COLUMNS",
+    "Cell",
+    "Outcome",
+    "apply_rejudged",
+    "cells",
+    "n3j_sizes",
+    "record_verdict",
+    "store_outcomes",
+]
 
 #: n_3 per particle at N = 500, the range of the N = 500 report (claim 10)
 N3_PER_PARTICLE_N500 = (0.047, 0.052)
@@ -51,6 +62,10 @@ class Outcome:
         n_3 of the last sample (at the jam, for a jammed run).
     cpu_minutes : float
         CPU minutes of stepping (NaN when not recorded).
+    rejudged : bool
+        The run ended ``undecided`` and a continuation of its last checkpoint passed
+        the jam test of today (:func:`apply_rejudged`): jammed by ``strain`` at the
+        latest.
     """
 
     point_id: str
@@ -68,6 +83,7 @@ class Outcome:
     n_3_err: float = math.nan
     n_3_last: float = math.nan
     cpu_minutes: float = math.nan
+    rejudged: bool = False
 
 
 def _number(row: dict[str, Any], key: str) -> float:
@@ -109,6 +125,51 @@ def store_outcomes(store: str | Path, source: str | None = None) -> list[Outcome
     return found
 
 
+#: the columns of a re-judgement's CSV (``benchmarks/jam_flicker.py --record``)
+RECORD_COLUMNS = [
+    "point_id", "strain_from", "time_from", "steps", "strain_change", "time_change",
+    "verdict", "passed_at_step", "period", "cycle", "window", "cpu_s",
+]  # fmt: skip
+
+
+def record_verdict(path: Path, row: dict) -> None:
+    """Write ``row`` to the CSV at ``path``, replacing an earlier row of its point."""
+    rows = []
+    if path.exists():
+        with path.open(newline="") as file:
+            rows = [r for r in csv.DictReader(file) if r["point_id"] != row["point_id"]]
+    rows.append(row)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=RECORD_COLUMNS)
+        writer.writeheader()
+        writer.writerows(sorted(rows, key=lambda r: r["point_id"]))
+
+
+def apply_rejudged(outcomes: Iterable[Outcome], verdicts: str | Path) -> list[Outcome]:
+    """``outcomes`` with the undecided runs a re-judgement found jammed marked so.
+
+    ``verdicts`` is the CSV ``benchmarks/jam_flicker.py --record`` writes: one row per
+    point continued from its last checkpoint under the current standstill test. An
+    undecided run whose row says ``jammed`` becomes ``jammed`` at the strain it was
+    continued from (its jam strain is at most that), with ``rejudged`` set; every
+    other outcome is returned as it is.
+    """
+    path = Path(verdicts)
+    if not path.exists():
+        return list(outcomes)
+    with path.open(newline="") as file:
+        jammed = {r["point_id"]: r for r in csv.DictReader(file) if r["verdict"] == "jammed"}
+    return [
+        dataclasses.replace(
+            run, status="jammed", strain=float(jammed[run.point_id]["strain_from"]), rejudged=True
+        )
+        if run.status == UNDECIDED and run.point_id in jammed
+        else run
+        for run in outcomes
+    ]
+
+
 @dataclass
 class Cell:
     """The runs of one state at one N, and what they say together."""
@@ -126,10 +187,11 @@ class Cell:
     @property
     def verdict(self) -> str:
         """``k of M jammed (at strains ...)``, with the flowing and undecided runs."""
-        jammed = sorted(r.strain for r in self.with_status("jammed"))
+        jammed = sorted((r.strain, r.rejudged) for r in self.with_status("jammed"))
         parts = [f"{len(jammed)} of {len(self.runs)} jammed"]
         if jammed:
-            parts[0] += " (at " + ", ".join(f"{s:.3g}" for s in jammed) + ")"
+            strains = (f"≤ {s:.3g} (re-judged)" if later else f"{s:.3g}" for s, later in jammed)
+            parts[0] += " (at " + ", ".join(strains) + ")"
         flowed = self.with_status("completed")
         if flowed:
             parts.append(f"{len(flowed)} flowed to {min(r.strain for r in flowed):.3g}")
