@@ -326,9 +326,7 @@ class StandstillDetector:
         self.window = criterion.window
         self.record = StandstillRecord()
         self._history: deque[_Snapshot] = deque([_Snapshot.of(state)], maxlen=criterion.cycle)
-        self._windows: dict[int, _CycleWindow | None] = dict.fromkeys(
-            range(1, criterion.cycle + 1)
-        )
+        self._windows: dict[int, _CycleWindow | None] = dict.fromkeys(range(1, criterion.cycle + 1))
         self._windows[1] = _CycleWindow(list(self._history))
         #: the period [steps] of the window that passed (None until one has)
         self.period: int | None = None
