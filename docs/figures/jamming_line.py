@@ -116,6 +116,35 @@ def _unfinished(ids: list[str], done: set[str]) -> str:
     return "; ".join(parts)
 
 
+def _csv_cpu_hours(path: Path) -> tuple[float, int]:
+    """CPU hours in the ``cpu_s`` column of a results CSV and its rows (0, 0 if absent)."""
+    if not path.is_file():
+        return 0.0, 0
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    return sum(float(r["cpu_s"]) for r in rows) / 3600.0, len(rows)
+
+
+def _cost(parts: dict[str, list[Outcome]]) -> None:
+    """The CPU hours each part of this study took, measured (the ``cost`` table)."""
+    from framework.checkpoint import read_checkpoint
+
+    lines = ["| part | CPU hours | of |", "|---|---|---|"]
+    for name in ("jamming-line", "jam-convergence"):
+        runs = parts.get(name, [])
+        spent = [r.cpu_minutes for r in runs if math.isfinite(r.cpu_minutes)]
+        running = sorted((SWEEPS / name / "in-progress").glob("*.checkpoint.npz"))
+        held = [float(read_checkpoint(path).header.get("cpu_seconds", 0.0)) for path in running]
+        lines.append(
+            f"| sweep store {name} | {sum(spent) / 60 + sum(held) / 3600:.2f} | "
+            f"{len(spent)} finished runs, {len(held)} unfinished, counted to the last checkpoint |"
+        )
+    for label, path in (("rate control", RATE_CONTROL), ("re-judging", REJUDGED)):
+        hours, rows = _csv_cpu_hours(path)
+        lines.append(f"| {label} | {hours:.2f} | {rows} runs |")
+    TABLES["cost"] = lines
+
+
 def _print_cells(grouped: dict[tuple[float, float, float, int], Cell]) -> list[dict]:
     planned = _planned()
     for key in planned:
@@ -272,10 +301,7 @@ def main() -> None:
             sizes = n3j_sizes(value)
             print(f"  {key}: {value:.4f} (n3J = 150 at N = {sizes['loops']:.0f} as loops, "
                   f"{sizes['edges']:.0f} as edges)")  # fmt: skip
-    print("\nCPU hours of each part (stepping, whole runs):")
-    for name, runs in parts.items():
-        spent = [r.cpu_minutes for r in runs if math.isfinite(r.cpu_minutes)]
-        print(f"  {name}: {sum(spent) / 60:.2f} h over {len(spent)} of {len(runs)} runs")
+    _cost(parts)
     if "jam-convergence" in parts:
         _print_convergence(parts["jam-convergence"], parts.get("jamming-line", []))
     if RATE_CONTROL.is_file():
