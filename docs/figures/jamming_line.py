@@ -206,6 +206,7 @@ def _flow_curves(parts: dict[str, list[Outcome]]) -> None:
 def _jam_strains(grouped: dict[tuple[float, float, float, int], Cell]) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     markers = {"jammed": "o", "completed": "^", "undecided (creeping)": "s", "truncated": "D"}
+    rejudged = "v"  # a jam found from the last checkpoint: its strain is an upper bound
     for k, state in enumerate(JAM_STATES):
         colour = f"C{k}"
         for key, cell in grouped.items():
@@ -213,15 +214,18 @@ def _jam_strains(grouped: dict[tuple[float, float, float, int], Cell]) -> None:
                 continue
             for run in cell.runs:
                 filled = colour if run.status == "jammed" else "none"
-                ax.scatter(run.n * (1 + 0.03 * (k - 2)), run.strain, marker=markers[run.status],
+                marker = rejudged if run.rejudged else markers[run.status]
+                ax.scatter(run.n * (1 + 0.03 * (k - 2)), run.strain, marker=marker,
                            edgecolors=colour, facecolors=filled, s=45)  # fmt: skip
         ax.plot(
             [], [], color=colour, label=f"phi {state[0]:g}, mu {state[1]:g}, sigma~ {state[2]:g}"
         )
     for status, marker in markers.items():
         ax.scatter([], [], marker=marker, edgecolors="k", facecolors="none", label=status)
+    ax.scatter([], [], marker=rejudged, edgecolors="k", facecolors="k",
+               label="jammed by (re-judged from the last checkpoint)")  # fmt: skip
     ax.set(xscale="log", yscale="log", xlabel="N", ylabel="strain: at the jam (filled), reached")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(OUT / "jam_strain.png", dpi=120)
     plt.close(fig)
