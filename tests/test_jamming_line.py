@@ -97,3 +97,10 @@ def test_a_committed_store_reads_as_outcomes_with_the_last_n3():
     assert len(jammed) == 8 and all(r.n_3_last > 0 and r.strain < 7.0 for r in jammed)
     mu10 = cells(jammed)[0.78, 10.0, 30.0, 200]
     assert mu10.verdict == "1 of 1 jammed (at 0.24)"
+    # a flowing row's viscosity is the steady one, sigma~ / <gd~>_t, as everywhere in
+    # the report, not the mean of the instantaneous eta_r
+    row = {"point_id": "p", "n_particles": 1000, "phi": 0.79, "mu": 1, "sigma": 30,
+           "status": "completed", "strain": 5, "strain_reached": 5, "eta_r_mean": 5510.0,
+           "eta_r_err": 997.0, "eta_steady_mean": 5638.0, "eta_steady_err": 535.0}  # fmt: skip
+    flowing = _outcome(row, "test", math.nan)
+    assert (flowing.eta_r, flowing.eta_r_err) == (5638.0, 535.0)

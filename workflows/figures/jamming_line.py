@@ -56,8 +56,11 @@ class Outcome:
         ``completed``, ``jammed``, ``undecided (creeping)`` or ``truncated``.
     strain : float
         Strain reached (for a jammed run: where the jam test passed).
-    eta_r, eta_r_err, n_3, n_3_err : float
-        Block means after the transient (NaN when the run did not flow).
+    eta_r, eta_r_err : float
+        The steady viscosity sigma~ / <gd~>_t after the transient and its block error
+        (the report's viscosity, PHYSICS.md §9; NaN when the run did not flow).
+    n_3, n_3_err : float
+        Block mean of n_3 after the transient and its error.
     n_3_last : float
         n_3 of the last sample (at the jam, for a jammed run).
     cpu_minutes : float
@@ -105,7 +108,7 @@ def _outcome(row: dict[str, Any], source: str, n_3_last: float) -> Outcome:
         seed=int(_number(row, "seed")) if math.isfinite(_number(row, "seed")) else 1,
         phi=_number(row, "phi"), mu=_number(row, "mu"), sigma=_number(row, "sigma"),
         status=status, strain=_number(row, "strain_reached"),
-        eta_r=_number(row, "eta_r_mean"), eta_r_err=_number(row, "eta_r_err"),
+        eta_r=_number(row, "eta_steady_mean"), eta_r_err=_number(row, "eta_steady_err"),
         n_3=_number(row, "n_3_mean"), n_3_err=_number(row, "n_3_err"), n_3_last=n_3_last,
         cpu_minutes=_number(row, "cpu_s") / 60.0,
     )  # fmt: skip
