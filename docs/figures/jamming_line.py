@@ -192,12 +192,15 @@ def _flow_curves(parts: dict[str, list[Outcome]]) -> None:
                 if any(r.status != "completed" for r in grouped[key].runs):
                     stopped.append(key[2])
             if xs:
-                ax.errorbar(xs, ys, yerr=errs, color=colour, marker="o", label=f"N = {n}")
+                ax.errorbar(xs, ys, yerr=errs, color=colour, marker="o")
             if stopped:
                 ax.scatter(stopped, [3e5] * len(stopped), color=colour, marker="^", s=40)
         ax.set(xscale="log", yscale="log", xlabel="sigma~", title=f"phi {phi:g}, mu {mu:g}")
-    axes[0].set_ylabel("eta_r (runs that flowed; triangles: a run jammed or undecided)")
-    axes[0].legend(loc="upper left")
+    for n, colour in colours.items():  # every N in the legend, on the first panel
+        axes[0].errorbar([], [], color=colour, marker="o", label=f"N = {n}")
+    axes[0].set_ylabel("steady eta_r of the runs that flowed")
+    axes[0].scatter([], [], color="k", marker="^", label="a run jammed or undecided")
+    axes[0].legend(loc="center left", fontsize=8)
     fig.tight_layout()
     fig.savefig(OUT / "flow_curves.png", dpi=120)
     plt.close(fig)
