@@ -18,13 +18,18 @@ With ``--record CSV`` the verdict of the scene's standstill test over the
 continuation (with its cycle windows, ``run.jam_still_cycle``) goes to one row per
 point of CSV (replacing the point's earlier row): how an ``undecided`` point is
 re-judged from its last checkpoint when the test changed after it ran
-(:func:`workflows.figures.jamming_line.apply_rejudged` reads the rows).
+(:func:`workflows.figures.jamming_line.apply_rejudged` reads the rows). With
+``--reversal-floor A`` the continuation runs under the slip-reversal bound
+(``integrator.reversal_floor``, PHYSICS.md §8.9), and the row says so: how a point
+left undecided by the period-2 swing of a sliding contact is judged without it.
 
 Run::
 
     python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 3000
     python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 400 \
         --record docs/figures/jamming-line/rejudged.csv
+    python -m benchmarks.jam_flicker runs/jamming-line/points/POINT --steps 3000 \
+        --reversal-floor 1e-4 --record docs/figures/jamming-line/rejudged.csv
 """
 
 from __future__ import annotations
@@ -65,8 +70,14 @@ def main() -> None:
     parser.add_argument("--frictional", action="store_true",
                         help="also judge with the frictional contacts only")  # fmt: skip
     parser.add_argument("--record", type=Path, help="CSV to write the verdict to")
+    parser.add_argument(
+        "--reversal-floor", type=float, help="continue under the slip-reversal bound, floor [a]"
+    )
     args = parser.parse_args()
-    scene = load_scene(f"{args.folder}/scene.yaml", {"observers": [], "run.checkpoints": False})
+    overrides = {"observers": [], "run.checkpoints": False}
+    if args.reversal_floor is not None:
+        overrides["integrator.reversal_floor"] = args.reversal_floor
+    scene = load_scene(f"{args.folder}/scene.yaml", overrides)
     criterion = jam_criterion(scene)
     if criterion is None or not hasattr(criterion, "window"):
         raise SystemExit(f"{args.folder}: the scene has no standstill test (run.jam_test)")
@@ -107,6 +118,7 @@ def main() -> None:
         f"{record.longest_steps} steps (period {record.longest_period}); "
         f"window {detector.window:.4g}"
     )
+    print(f"steps by what set them: {sim.integrator.counters.set_by}")
     verdict = (
         "never passed"
         if jammed is None
@@ -124,6 +136,7 @@ def main() -> None:
             "period": "" if detector.period is None else detector.period,
             "cycle": criterion.cycle, "window": f"{detector.window:.6g}",
             "cpu_s": f"{time.process_time() - cpu_start:.3g}",
+            "reversal_floor": "" if args.reversal_floor is None else args.reversal_floor,
         })  # fmt: skip
     if args.frictional:
         seen = frictional.record

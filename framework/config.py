@@ -176,6 +176,13 @@ class IntegratorConfig(_Strict):
         description="the relative rule's tolerance: the fraction of its own scale that a "
         "pair's gap, spring force or normal may change by in one step (PHYSICS.md §8.7)",
     )
+    reversal_floor: float | None = Field(
+        None,
+        gt=0.0,
+        description="slip-reversal bound (PHYSICS.md §8.9): a sliding contact whose slip "
+        "opposes its stretch undoes at most max(|stretch|, reversal_floor) [a] of it per "
+        "step, so its Coulomb force cannot flip sign within one step; null: no such bound",
+    )
 
     @model_validator(mode="after")
     def _clamps(self) -> IntegratorConfig:
@@ -195,6 +202,8 @@ class IntegratorConfig(_Strict):
             raise ValueError(f"dt_min ({self.dt_min}) must not exceed dt_max ({self.dt_max})")
         if self.fixed_dt is not None and (self.dt_min is not None or self.dt_max is not None):
             raise ValueError("fixed_dt excludes dt_min and dt_max (a fixed step has no clamps)")
+        if self.fixed_dt is not None and self.reversal_floor is not None:
+            raise ValueError("fixed_dt excludes reversal_floor (a fixed step has no bounds)")
         return self
 
 
@@ -594,6 +603,7 @@ IDENTITY_NEUTRAL_DEFAULTS: dict[tuple[str, ...], Any] = {
     ("integrator", "error_tolerance"): None,
     ("integrator", "step_rule"): "displacement",
     ("integrator", "relative_tolerance"): 0.1,
+    ("integrator", "reversal_floor"): None,
     ("run", "jam_viscosity"): 1e7,
     ("run", "jam_strain"): 0.01,
     ("run", "jam_test"): "viscosity",

@@ -17,7 +17,7 @@ import numpy as np
 from framework.errors import InstabilityError
 from framework.forces import ContactModel, Motion
 from framework.neighbours import Pairs
-from framework.state import NOT_FRICTIONAL, STATIC, ContactStore, State
+from framework.state import NOT_FRICTIONAL, SLIDING, STATIC, ContactStore, State
 from framework.step_bounds import pair_rates, relative_step
 from framework.timing import Timers
 
@@ -56,6 +56,10 @@ class StepRule:
     gap_floor : float
         The relative rule's gap floor ``delta`` [reduced gap]: the scene's lubrication
         regularisation.
+    reversal_floor : float or None
+        The slip-reversal bound (PHYSICS.md §8.9), after either rule: a sliding contact
+        whose slip opposes its stretch may at most undo ``max(|zeta|, reversal_floor)``
+        of it in one step [a]; None (the default): no such bound.
     """
 
     disp_max: float = 1e-3
@@ -66,11 +70,12 @@ class StepRule:
     kind: StepRuleKind = "displacement"
     tolerance: float = 0.1
     gap_floor: float = 1e-3
+    reversal_floor: float | None = None
 
     def __post_init__(self) -> None:
         if not self.disp_max > 0:
             raise ValueError(f"disp_max must be > 0, got {self.disp_max}")
-        for name in ("dt_min", "dt_max", "fixed_dt", "error_tolerance"):
+        for name in ("dt_min", "dt_max", "fixed_dt", "error_tolerance", "reversal_floor"):
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise ValueError(f"{name} must be > 0 when given, got {value}")
@@ -84,6 +89,8 @@ class StepRule:
             )
         if not self.gap_floor > 0:
             raise ValueError(f"gap_floor must be > 0, got {self.gap_floor}")
+        if self.reversal_floor is not None and self.fixed_dt is not None:
+            raise ValueError("fixed_dt excludes reversal_floor (a fixed step has no bounds)")
 
     def step_size(
         self, max_speed: float, max_sliding_speed: float, shear_rate: float
@@ -205,6 +212,60 @@ def max_sliding_speed(sliding: np.ndarray | None) -> float:
     return float(np.sqrt(np.max(np.einsum("ij,ij->i", sliding, sliding))))
 
 
+def reversal_rate(contacts: ContactStore, sliding: np.ndarray | None, floor: float) -> float:
+    """The inverse of the longest step [gd0] the slip-reversal bound allows (PHYSICS.md §8.9).
+
+    A sliding contact carries its Coulomb bound along its stretch ``zeta``, fixed over the
+    step. When its slip ``u_t`` opposes ``zeta``, one step longer than
+    ``|zeta| / s`` (``s = -u_t . zeta / |zeta|``, the rate at which the slip undoes the
+    stretch) carries the stretch through the sticking range to the bound on the other
+    side: the force flips sign without the contact sticking in between, and it can
+    flip back at the next step, a period-2 swing of an explicit term. The rate is the
+    largest ``s / max(|zeta|, floor)``; 0 when no sliding contact reverses.
+
+    Parameters
+    ----------
+    contacts : ContactStore
+        The contacts at the start of the step (stretches [a], friction states).
+    sliding : (M, 2) float or None
+        Their sliding velocities ``u_t`` [a gd0] (None without friction).
+    floor : float
+        The smallest stretch the bound divides by [a].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from framework.state import SLIDING, ContactStore
+    >>> store = ContactStore(np.array([1]), np.array([[2e-4, 0.0]]),
+    ...                      np.array([SLIDING], dtype=np.int8))
+    >>> reversal_rate(store, np.array([[-0.5, 0.1]]), 1e-5)  # 0.5 / 2e-4
+    2500.0
+    """
+    if sliding is None or contacts.stretch is None or len(sliding) == 0:
+        return 0.0
+    slides = contacts.friction_state == SLIDING
+    stretch, slip = contacts.stretch[slides], sliding[slides]
+    length = np.sqrt(np.einsum("ij,ij->i", stretch, stretch))
+    undoing = -np.einsum("ij,ij->i", slip, stretch) / np.where(length > 0, length, 1.0)
+    reversing = undoing > 0
+    if not reversing.any():
+        return 0.0
+    return float(np.max(undoing[reversing] / np.maximum(length[reversing], floor)))
+
+
+def _reversal_limited(
+    sim: Steppable, sliding: np.ndarray | None, wanted: tuple[float, str]
+) -> tuple[float, str]:
+    """``wanted`` (step [1/gd0], bound) shortened by the slip-reversal bound, when it is on."""
+    rule = sim.step_rule
+    if rule.reversal_floor is None:
+        return wanted
+    rate = reversal_rate(sim.state.contacts, sliding, rule.reversal_floor)
+    if rate * wanted[0] <= 1.0:
+        return wanted
+    return rule.clamp(1.0 / rate, "reversal")
+
+
 def _limit(dt: float, shear_rate: float, strain_left: float, time_left: float) -> float:
     """Shorten ``dt`` so that the step ends exactly on the next strain or time target."""
     if shear_rate > 0 and math.isfinite(strain_left):
@@ -246,7 +307,8 @@ class StepCounters:
         sample's strain.
     set_by : dict[str, int]
         Steps taken, by the bound that set each: the rule's (``speed``, ``sliding``,
-        ``strain``; ``error``; the relative rule's :data:`framework.step_bounds.BOUNDS`),
+        ``strain``; ``error``; the relative rule's :data:`framework.step_bounds.BOUNDS`;
+        ``reversal``, the slip-reversal bound),
         a clamp (``dt_min``, ``dt_max``, ``fixed``), ``target`` (shortened to land on
         a sample or the end), and with implicit springs ``growth`` (at most
         :data:`MAX_GROWTH` times the last step) and ``stiffness`` (the cap
@@ -405,23 +467,32 @@ class Euler(Integrator):
             return self._implicit_step(sim, strain_left, time_left)
         motion = sim.motion()
         sliding = sim.tangential_velocity()
-        wanted, bound = self._wanted(sim, motion, sliding)
+        wanted, bound = self._wanted(sim, motion, sliding, sliding)
         dt = _limit(wanted, motion.shear_rate, strain_left, time_left)
         self._advance(sim, motion, sliding, dt, bound if dt == wanted else "target")
         return dt
 
     def _wanted(
-        self, sim: Steppable, motion: Motion, sliding: np.ndarray | None
+        self,
+        sim: Steppable,
+        motion: Motion,
+        bounding: np.ndarray | None,
+        sliding: np.ndarray | None,
     ) -> tuple[float, str]:
-        """The step the rule asks for, and its bound: from the last step's error, or the rule."""
+        """The step the rule asks for, and its bound: from the last step's error, or the rule.
+
+        ``bounding`` are the sliding velocities the rule bounds the step by, ``sliding``
+        all of them (for the slip-reversal bound).
+        """
         rule = sim.step_rule
         if rule.error_tolerance is None or self.last is None:
-            return _wanted_step(sim, motion, sliding)
-        error = displacement_error(self.last, motion, sim.state.radii)
-        controlled = rule.error_step(self.last.dt, error, motion.shear_rate)
-        if rule.kind == "relative":
-            return min(controlled, _wanted_step(sim, motion, sliding))
-        return controlled
+            wanted = _wanted_step(sim, motion, bounding)
+        else:
+            error = displacement_error(self.last, motion, sim.state.radii)
+            wanted = rule.error_step(self.last.dt, error, motion.shear_rate)
+            if rule.kind == "relative":
+                wanted = min(wanted, _wanted_step(sim, motion, bounding))
+        return _reversal_limited(sim, sliding, wanted)
 
     def _advance(
         self,
@@ -465,7 +536,8 @@ class Euler(Integrator):
     def _implicit_step(self, sim: Steppable, strain_left: float, time_left: float) -> float:
         """One step with implicit springs at a planned dt, redone when the plan was off."""
         if sim.spring_step == 0.0:  # nothing planned yet (first step): explicit velocities
-            first = self._wanted(sim, sim.motion(), sim.tangential_velocity())
+            first_sliding = sim.tangential_velocity()
+            first = self._wanted(sim, sim.motion(), first_sliding, first_sliding)
             sim.set_spring_step(self._plan(first, (_spring_step_cap(sim), "stiffness")))
         full = sim.spring_step  # the step before it is shortened to land on a target
         dt = min(full, time_left)
@@ -474,7 +546,7 @@ class Euler(Integrator):
             sim.set_spring_step(dt)
             motion = sim.motion()
             sliding = sim.tangential_velocity()
-            wanted, wanted_by = self._wanted(sim, motion, _sticking(sim, sliding))
+            wanted, wanted_by = self._wanted(sim, motion, _sticking(sim, sliding), sliding)
             if attempt == MAX_REDOS:
                 break
             if dt > REDO_RATIO * wanted:
@@ -573,7 +645,9 @@ class PredictorCorrector(Integrator):
         state = sim.state
         first = sim.motion()
         first_sliding = sim.tangential_velocity()
-        wanted, bound = _wanted_step(sim, first, first_sliding)
+        wanted, bound = _reversal_limited(
+            sim, first_sliding, _wanted_step(sim, first, first_sliding)
+        )
         dt = _limit(wanted, first.shear_rate, strain_left, time_left)
         self.counters.count_step(bound if dt == wanted else "target")
         start_positions = state.positions.copy()

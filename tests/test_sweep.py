@@ -866,11 +866,13 @@ def test_a_point_stopped_in_another_clone_continues_from_the_store(tmp_path, cli
     assert {k: again.rows[0][k] for k in keys} == {k: whole.rows[0][k] for k in keys}
     assert not progress.exists()  # finished: stored, the in-progress copy dropped
     assert (store / "points" / f"{point_id}.json").is_file()
+    assert not (store / "points" / f"{point_id}.checkpoint.npz").exists()  # it completed
 
 
-def test_an_undecided_point_leaves_no_in_progress_checkpoint_in_the_store(tmp_path, client):
+def test_an_undecided_point_keeps_its_last_checkpoint_with_its_row(tmp_path, client):
     # an undecided (creeping) point has its result: the store keeps its row and records,
-    # and its checkpoint is not kept as one to continue (a clone would rerun nothing)
+    # and its checkpoint not as one to continue (a clone would rerun nothing) but beside
+    # the row, where it can be continued past the budget or judged again
     run = {"strain": 0.02, "jam_test": "standstill", "budget_steps": 20}
     scene = {**TINY_SCENE, "run": run}
     stored = tiny_sweep(scene=scene, grid={"control.stress": [3.0]}, store=str(tmp_path / "s"))
@@ -879,3 +881,6 @@ def test_an_undecided_point_leaves_no_in_progress_checkpoint_in_the_store(tmp_pa
     assert row["status"] == "undecided (creeping)"
     assert (tmp_path / "s" / "points" / f"{row['point_id']}.json").is_file()
     assert not list((tmp_path / "s").glob("in-progress/*.npz"))
+    kept = read_checkpoint(tmp_path / "s" / "points" / f"{row['point_id']}.checkpoint.npz")
+    last = read_checkpoint(tmp_path / "out" / "points" / row["point_id"])
+    assert kept.step == last.step and kept.step > 0

@@ -184,6 +184,7 @@ def build_integrator(scene: SceneConfig) -> tuple[Integrator, StepRule]:
         kind=config.step_rule,
         tolerance=config.relative_tolerance,
         gap_floor=relative_gap_floor(scene),
+        reversal_floor=config.reversal_floor,
     )
     integrator: Integrator = (
         PredictorCorrector() if config.type == "predictor_corrector" else Euler(config.springs)

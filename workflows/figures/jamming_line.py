@@ -131,7 +131,7 @@ def store_outcomes(store: str | Path, source: str | None = None) -> list[Outcome
 #: the columns of a re-judgement's CSV (``benchmarks/jam_flicker.py --record``)
 RECORD_COLUMNS = [
     "point_id", "strain_from", "time_from", "steps", "strain_change", "time_change",
-    "verdict", "passed_at_step", "period", "cycle", "window", "cpu_s",
+    "verdict", "passed_at_step", "period", "cycle", "window", "cpu_s", "reversal_floor",
 ]  # fmt: skip
 
 

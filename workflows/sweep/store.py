@@ -6,7 +6,9 @@ finishes is copied there as its row, its done marker and its per-sample records
 (:func:`lookup`). A point still running keeps its latest checkpoint there too
 (:func:`save_progress`, ``in-progress/<id>.checkpoint.npz``), so that a fresh clone
 continues it where it stopped (:func:`progress_checkpoint`) instead of starting it
-again. The layout is in ``docs/sweeps.md``.
+again. A point that ended without reaching its strain (``jammed``, ``undecided``)
+keeps its last checkpoint as ``points/<id>.checkpoint.npz``, so that it can be
+continued or judged again from a fresh clone. The layout is in ``docs/sweeps.md``.
 """
 
 from __future__ import annotations
@@ -21,10 +23,12 @@ from framework.checkpoint import Checkpoint, find_checkpoint, read_checkpoint
 from framework.config import SceneConfig
 from framework.errors import ConfigError
 from framework.json_data import jsonable
-from workflows.sweep.table import row_from_records
+from workflows.sweep.table import UNDECIDED, row_from_records
 
 #: the per-point files copied from a point folder into the store
 STORED_FILES = ("series.npz", "snapshot.npz")
+#: the statuses of a finished point whose last checkpoint is kept in the store
+KEEPS_CHECKPOINT = ("jammed", UNDECIDED)
 
 
 @dataclass(frozen=True)
@@ -112,12 +116,21 @@ def save(
     folder : Path
         The point's run folder (``series.npz``, ``snapshot.npz``).
     row, done : dict
-        The results-table row and the done marker (JSON-serialisable).
+        The results-table row and the done marker (JSON-serialisable); with a
+        status in :data:`KEEPS_CHECKPOINT` the folder's last intact checkpoint is
+        kept too.
     """
     points = store / "points"
     points.mkdir(parents=True, exist_ok=True)
-    for name in STORED_FILES:
-        source = folder / name
+    sources = {name: folder / name for name in STORED_FILES}
+    if row.get("status") in KEEPS_CHECKPOINT:
+        try:
+            checkpoint = find_checkpoint(folder)
+        except ConfigError:
+            checkpoint = None
+        if checkpoint is not None:
+            sources["checkpoint.npz"] = checkpoint.path
+    for name, source in sources.items():
         if source.is_file():
             target = points / f"{point_id}.{name}"
             temporary = target.with_name(target.name + ".tmp")
