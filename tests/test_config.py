@@ -262,7 +262,8 @@ def test_an_observer_key_at_its_identity_neutral_default_leaves_the_identity():
             del entry["wall_minutes"]
     for section, key in [("integrator", "springs"), ("integrator", "error_tolerance"),
                          ("integrator", "step_rule"), ("integrator", "relative_tolerance"),
-                         ("integrator", "reversal_floor"), ("run", "jam_viscosity"), ("run", "jam_strain"),
+                         ("integrator", "reversal_floor"), ("run", "jam_viscosity"),
+                         ("run", "jam_strain"),
                          ("run", "checkpoints"), ("run", "jam_test"), ("run", "jam_window"),
                          ("run", "jam_still_strain"), ("run", "jam_still_displacement"),
                          ("run", "jam_still_cycle"), ("run", "budget_steps"),

@@ -65,6 +65,16 @@ def test_an_undecided_run_rejudged_jammed_counts_as_a_jam_at_most_at_its_strain(
         "2 of 4 jammed (at 0.81, ≤ 1.7 (re-judged)); 1 flowed to 5; 1 undecided (budget spent at 3)"
     )
     assert apply_rejudged(runs, tmp_path / "none.csv") == runs
+    # a continuation under the slip-reversal bound says so
+    record_verdict(verdicts, {
+        **blank, "point_id": "p4", "strain_from": "3", "verdict": "jammed", "reversal_floor": "1e-4"
+    })  # fmt: skip
+    judged = apply_rejudged(runs, verdicts)
+    assert judged[3].rejudged_under_bound and not judged[2].rejudged_under_bound
+    assert cells(judged)[0.78, 10.0, 30.0, 1000].verdict == (
+        "3 of 4 jammed (at 0.81, ≤ 1.7 (re-judged), ≤ 3 (re-judged, reversal bound)); "
+        "1 flowed to 5"
+    )
 
 
 def test_two_flowing_runs_average_with_their_errors_combined():

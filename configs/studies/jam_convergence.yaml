@@ -38,21 +38,23 @@ points:
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 30, models.linear_spring_contact.kn: 3000, models.linear_spring_contact.kt: 1500, integrator.springs: implicit, integrator.disp_max: 3.33e-4}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 30, models.linear_spring_contact.kn: 9000, models.linear_spring_contact.kt: 4500, integrator.springs: implicit}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 30, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit}
+  # the sigma~ 100 states run under the slip-reversal bound, as their jamming-line
+  # points do (integrator.reversal_floor 1e-4, PHYSICS.md §8.9)
   # phi 0.78, mu 1, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   # phi 0.79, mu 1, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857}
-  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4}
-  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit}
-  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit}
+  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   # phi 0.78, mu 10, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit}
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
+  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
 analysis:
   transient: 1.0
   blocks: 8

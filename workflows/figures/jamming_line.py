@@ -69,6 +69,9 @@ class Outcome:
         The run ended ``undecided`` and a continuation of its last checkpoint passed
         the jam test of today (:func:`apply_rejudged`): jammed by ``strain`` at the
         latest.
+    rejudged_under_bound : bool
+        That continuation ran under the slip-reversal bound (PHYSICS.md §8.9), which
+        the run itself did not have.
     """
 
     point_id: str
@@ -87,6 +90,7 @@ class Outcome:
     n_3_last: float = math.nan
     cpu_minutes: float = math.nan
     rejudged: bool = False
+    rejudged_under_bound: bool = False
 
 
 def _number(row: dict[str, Any], key: str) -> float:
@@ -155,8 +159,9 @@ def apply_rejudged(outcomes: Iterable[Outcome], verdicts: str | Path) -> list[Ou
     ``verdicts`` is the CSV ``benchmarks/jam_flicker.py --record`` writes: one row per
     point continued from its last checkpoint under the current standstill test. An
     undecided run whose row says ``jammed`` becomes ``jammed`` at the strain it was
-    continued from (its jam strain is at most that), with ``rejudged`` set; every
-    other outcome is returned as it is.
+    continued from (its jam strain is at most that), with ``rejudged`` set (and
+    ``rejudged_under_bound`` when the row has a ``reversal_floor``); every other
+    outcome is returned as it is.
     """
     path = Path(verdicts)
     if not path.exists():
@@ -165,7 +170,11 @@ def apply_rejudged(outcomes: Iterable[Outcome], verdicts: str | Path) -> list[Ou
         jammed = {r["point_id"]: r for r in csv.DictReader(file) if r["verdict"] == "jammed"}
     return [
         dataclasses.replace(
-            run, status="jammed", strain=float(jammed[run.point_id]["strain_from"]), rejudged=True
+            run,
+            status="jammed",
+            strain=float(jammed[run.point_id]["strain_from"]),
+            rejudged=True,
+            rejudged_under_bound=bool(jammed[run.point_id].get("reversal_floor")),
         )
         if run.status == UNDECIDED and run.point_id in jammed
         else run
@@ -190,10 +199,17 @@ class Cell:
     @property
     def verdict(self) -> str:
         """``k of M jammed (at strains ...)``, with the flowing and undecided runs."""
-        jammed = sorted((r.strain, r.rejudged) for r in self.with_status("jammed"))
+        jammed = sorted(
+            (r.strain, r.rejudged, r.rejudged_under_bound) for r in self.with_status("jammed")
+        )
         parts = [f"{len(jammed)} of {len(self.runs)} jammed"]
         if jammed:
-            strains = (f"≤ {s:.3g} (re-judged)" if later else f"{s:.3g}" for s, later in jammed)
+            strains = (
+                f"≤ {s:.3g} (re-judged{', reversal bound' if bound else ''})"
+                if later
+                else f"{s:.3g}"
+                for s, later, bound in jammed
+            )
             parts[0] += " (at " + ", ".join(strains) + ")"
         flowed = self.with_status("completed")
         if flowed:
