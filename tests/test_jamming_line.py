@@ -72,8 +72,7 @@ def test_an_undecided_run_rejudged_jammed_counts_as_a_jam_at_most_at_its_strain(
     judged = apply_rejudged(runs, verdicts)
     assert judged[3].rejudged_under_bound and not judged[2].rejudged_under_bound
     assert cells(judged)[0.78, 10.0, 30.0, 1000].verdict == (
-        "3 of 4 jammed (at 0.81, ≤ 1.7 (re-judged), ≤ 3 (re-judged, reversal bound)); "
-        "1 flowed to 5"
+        "3 of 4 jammed (at 0.81, ≤ 1.7 (re-judged), ≤ 3 (re-judged, reversal bound)); 1 flowed to 5"
     )
 
 
