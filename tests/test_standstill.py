@@ -334,8 +334,10 @@ def test_the_n2000_sweeps_judge_every_point_with_the_standstill_test_and_a_budge
 
 def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
     # docs/reproduction.md, "The jamming line at N = 1000 and 2000": the nine states at
-    # N = 1000 (two seeds) and 2000 (one), the five N = 500 jams with three seeds; the
-    # settings of the thickened-state winner, the standstill test and a budget everywhere
+    # N = 1000 (two seeds) and 2000 (one; two for mu 10, sigma~ 30), the five N = 500
+    # jams with three seeds; the settings of the thickened-state winner, the standstill
+    # test and a budget everywhere; the slip-reversal bound in every state but the two
+    # that ran before it existed, so that each state keeps one step rule
     from collections import Counter
     from pathlib import Path
 
@@ -345,11 +347,13 @@ def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
     folder = Path(__file__).parents[1] / "configs" / "sweeps"
     points = expand(load_sweep(folder / "jamming-line.yaml"))
     cells: Counter = Counter()
+    bounds: dict = {}
     for point in points:
         scene = point.scene
         contact = scene.models[2]
         state = (scene.particles.area_fraction, contact.friction.mu, scene.control.stress)
         cells[state, scene.particles.n] += 1
+        bounds.setdefault(state, set())
         assert scene.integrator.springs == "implicit"
         assert scene.integrator.step_rule == "displacement"
         assert scene.integrator.disp_max == 1e-3 and scene.integrator.error_tolerance is None
@@ -357,6 +361,7 @@ def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
         assert scene.run.budget_cpu_minutes == pytest.approx(0.06 * scene.particles.n)
         assert scene.run.strain == (3.0 if scene.particles.n == 2000 else 5.0)
         assert contact.kn == max(1e3, 100 * scene.control.stress) and contact.kt == contact.kn / 2
+        bounds[state].add(scene.integrator.reversal_floor)
     jams = {
         (0.78, 10.0, 30.0),
         (0.79, 1.0, 30.0),
@@ -367,8 +372,11 @@ def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
     flowing = {(0.78, 1.0, 30.0), (0.79, 1.0, 10.0), (0.78, 10.0, 10.0), (0.78, 0.1, 100.0)}
     expected = {(s, 1000): 2 for s in jams | flowing} | {(s, 2000): 1 for s in jams | flowing}
     expected |= {(s, 500): 3 for s in jams}
+    expected[(0.78, 10.0, 30.0), 2000] = 2
     assert dict(cells) == expected
-    assert len({p.id for p in points}) == len(points) == 42
+    assert len({p.id for p in points}) == len(points) == 43
+    first_two = {(0.78, 10.0, 30.0), (0.79, 1.0, 30.0)}
+    assert bounds == {s: ({None} if s in first_two else {1e-4}) for s in jams | flowing}
     # the decisive cells first: the real N = 500 jam (mu 10, sigma~ 30) at every N
     first = [(p.scene.particles.n, p.scene.control.stress) for p in points[:6]]
     assert first == [(500, 30.0)] * 3 + [(1000, 30.0)] * 2 + [(2000, 30.0)]

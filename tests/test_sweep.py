@@ -183,7 +183,7 @@ def test_sweep_files_shipped_with_the_project_expand():
             stress = point.scene.control.stress
             assert contact.kn == max(1e3, 100 * stress) and contact.kt == contact.kn / 2
     assert sizes == {
-        "jamming-line": 42,
+        "jamming-line": 43,
         "seed_mu": 60,
         "seed_mu-n500": 40,
         "seed_mu-n2000": 40,

@@ -89,6 +89,10 @@ points:
   - {particles.n: 1000, seed: 1, particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 0.1, control.stress: 100, integrator.reversal_floor: 1.0e-4}
   - {particles.n: 1000, seed: 2, particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 0.1, control.stress: 100, integrator.reversal_floor: 1.0e-4}
   - {particles.n: 2000, seed: 1, particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 0.1, control.stress: 100, integrator.reversal_floor: 1.0e-4}
+  # phi 0.78, mu 10, sigma~ 30 at N = 2000, a second seed (after the first flowed through
+  # 2.71 where every smaller run jammed): the run that could overturn that verdict.
+  # The state's own step rule (no slip-reversal bound), so its cells share one rule.
+  - {particles.n: 2000, seed: 2, particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 30}
 analysis:
   transient: 1.0
   blocks: 8
