@@ -235,17 +235,25 @@ def _jam_strains(grouped: dict[tuple[float, float, float, int], Cell]) -> None:
 
 
 def _setting(run: Outcome, scene: dict) -> str:
-    """The one setting a convergence run changed, in words."""
+    """The one setting a convergence run changed, in words (and the reversal bound, if on)."""
     integrator, contact = scene["integrator"], scene["models"][2]
     if integrator.get("springs") == "explicit":
-        return f"explicit, dt <= tau ({integrator['dt_max']:.3g})"
-    if integrator.get("disp_max", 1e-3) < 1e-3:
-        return f"implicit, disp_max {integrator['disp_max']:.3g}"
-    return f"implicit, kn x {contact['kn'] / max(1e3, 100 * run.sigma):g}"
+        words = f"explicit, dt <= tau ({integrator['dt_max']:.3g})"
+    elif integrator.get("disp_max", 1e-3) < 1e-3:
+        words = f"implicit, disp_max {integrator['disp_max']:.3g}"
+    else:
+        words = f"implicit, kn x {contact['kn'] / max(1e3, 100 * run.sigma):g}"
+    return words + _bound(scene)
+
+
+def _bound(scene: dict) -> str:
+    """", reversal bound" when the scene runs under the slip-reversal bound."""
+    return ", reversal bound" if scene["integrator"].get("reversal_floor") else ""
 
 
 def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
     scenes = _scenes(ROOT / "configs" / "studies" / "jam_convergence.yaml")
+    line_scenes = _scenes(ROOT / "configs" / "sweeps" / "jamming-line.yaml")
     lines = [
         "| state (N = 500, seed 1) | setting | outcome | strain | CPU min |",
         "|---|---|---|---|---|",
@@ -257,9 +265,10 @@ def _print_convergence(runs: list[Outcome], line: list[Outcome]) -> None:
         base = baseline.pop((run.phi, run.mu, run.sigma), None)  # once per state
         if base is not None:
             numbers = f"{base.status} | {base.strain:.4g} | {base.cpu_minutes:.1f}"
-            lines.append(
-                f"| {state} | implicit, disp_max 1e-3, kn x 1 (jamming-line) | {numbers} |"
+            setting = "implicit, disp_max 1e-3, kn x 1" + _bound(
+                line_scenes[base.point_id].model_dump()
             )
+            lines.append(f"| {state} | {setting} (jamming-line) | {numbers} |")
         lines.append(f"| {state} | {_setting(run, scene)} | {run.status} | {run.strain:.4g} | "
                      f"{run.cpu_minutes:.1f} |")  # fmt: skip
     TABLES["convergence"] = lines
