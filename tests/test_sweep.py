@@ -334,6 +334,24 @@ REQUIRED_COLUMNS = [
 ]
 
 
+def test_points_start_in_the_order_of_the_sweep_file(tmp_path, client, monkeypatch):
+    # a sweep file lists its decisive points first (configs/sweeps/jamming-line.yaml):
+    # each point is submitted with a priority that falls along the file, so the
+    # scheduler starts them in that order whatever it queues
+    priorities = []
+    submit = client.submit
+
+    def recording(*args, **kwargs):
+        priorities.append(kwargs["priority"])
+        return submit(*args, **kwargs)
+
+    monkeypatch.setattr(client, "submit", recording)
+    sweep = tiny_sweep(grid={"control.stress": [30.0, 3.0, 10.0]})
+    result = run_sweep(sweep, tmp_path / "out", client=client, progress=False)
+    assert len(result.completed) == 3
+    assert priorities == [3, 2, 1]
+
+
 def test_two_point_sweep_end_to_end_then_resume(tmp_path, client, cluster):
     out = tmp_path / "sweep"
     result = run_sweep(tiny_sweep(), out, client=client, progress_interval=0.5)

@@ -462,7 +462,7 @@ def _run_pending(
     try:
         if stream is not None:
             dask_client.subscribe_topic(topic, display.event)
-        for point in pending:
+        for order, point in enumerate(pending):
             task = PointTask(
                 point_id=point.id,
                 label=point.label,
@@ -476,8 +476,12 @@ def _run_pending(
                 cancel_event=cancel.name,
                 store=None if sweep.store is None else str(sweep.store),
             )
-            future = dask_client.submit(
-                run_point, task, key=f"loopdem-{point.id}-{time.time_ns()}", pure=False
+            future = dask_client.submit(  # the file's order is the order they start in
+                run_point,
+                task,
+                key=f"loopdem-{point.id}-{time.time_ns()}",
+                pure=False,
+                priority=len(pending) - order,
             )
             futures[future] = point
         waiting = set(futures)
