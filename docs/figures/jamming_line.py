@@ -247,7 +247,7 @@ def _setting(run: Outcome, scene: dict) -> str:
 
 
 def _bound(scene: dict) -> str:
-    """ ", reversal bound" when the scene runs under the slip-reversal bound."""
+    """The suffix ``, reversal bound`` when the scene runs under the slip-reversal bound."""
     return ", reversal bound" if scene["integrator"].get("reversal_floor") else ""
 
 
