@@ -380,3 +380,37 @@ def test_the_jamming_line_sweep_covers_every_cell_with_the_winning_settings():
     # the decisive cells first: the real N = 500 jam (mu 10, sigma~ 30) at every N
     first = [(p.scene.particles.n, p.scene.control.stress) for p in points[:6]]
     assert first == [(500, 30.0)] * 3 + [(1000, 30.0)] * 2 + [(2000, 30.0)]
+
+
+def test_the_convergence_study_changes_one_setting_per_point():
+    # configs/studies/jam_convergence.yaml: per N = 500 jam state (seed 1) the 3x smaller
+    # step and the 3x and 10x stiffer springs, plus at sigma~ 30 the capped explicit
+    # run from strain 0 (at sigma~ 100 the explicit check continues the jam instead);
+    # the slip-reversal bound exactly where the state's jamming-line points have it
+    from collections import Counter
+    from pathlib import Path
+
+    from workflows.sweep.points import expand
+    from workflows.sweep.spec import load_sweep
+
+    study = Path(__file__).parents[1] / "configs" / "studies" / "jam_convergence.yaml"
+    settings: Counter = Counter()
+    for point in expand(load_sweep(study)):
+        scene = point.scene
+        contact, integrator = scene.models[2], scene.integrator
+        sigma = scene.control.stress
+        base_kn = max(1e3, 100 * sigma)
+        changed = {
+            "explicit": integrator.springs == "explicit",
+            "small step": integrator.disp_max < 1e-3,
+            "stiffer": contact.kn != base_kn,
+        }
+        assert sum(changed.values()) == 1 and contact.kt == contact.kn / 2
+        assert scene.particles.n == 500 and scene.seed == 1
+        assert integrator.reversal_floor == (1e-4 if sigma == 100 else None)
+        (name,) = [k for k, v in changed.items() if v]
+        settings[sigma, name] += 1
+    assert dict(settings) == {
+        (30.0, "explicit"): 2, (30.0, "small step"): 2, (30.0, "stiffer"): 4,
+        (100.0, "small step"): 3, (100.0, "stiffer"): 6,
+    }  # fmt: skip

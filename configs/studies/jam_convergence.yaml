@@ -3,7 +3,7 @@
 # stopped, from the same packing (seed 1, N = 500) as the jamming-line sweep's N = 500
 # seed-1 points, each run again with one setting changed: (a) explicit springs with
 # the step capped at the contact relaxation time tau = min(1/(2 kn) + tau_dashpot,
-# 1/(0.70 kt)) (PHYSICS.md §6.6); (b) implicit springs at a 3x smaller step
+# 1/(0.70 kt)) (PHYSICS.md §6.6; at sigma~ 30 only, see below); (b) implicit springs at a 3x smaller step
 # (disp_max 3.33e-4); (c) the springs 3x and 10x stiffer (kn = 300 and 1000 sigma~,
 # kt = kn / 2: the overlap falls by the same factor). The baseline (implicit,
 # disp_max 1e-3, kn = 100 sigma~) is the jamming-line point. The same standstill jam
@@ -39,19 +39,20 @@ points:
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 30, models.linear_spring_contact.kn: 9000, models.linear_spring_contact.kt: 4500, integrator.springs: implicit}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 30, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit}
   # the sigma~ 100 states run under the slip-reversal bound, as their jamming-line
-  # points do (integrator.reversal_floor 1e-4, PHYSICS.md §8.9)
+  # points do (integrator.reversal_floor 1e-4, PHYSICS.md §8.9). Their explicit check
+  # is a continuation of the jam (benchmarks/jam_continuation.py --springs explicit
+  # from the jamming-line point's last checkpoint), not a run from strain 0: capped
+  # explicit springs cost about 90 CPU-minutes per strain unit at sigma~ 30 (3.3x more
+  # at sigma~ 100), so within the 30-minute budget they end before the jam strain.
   # phi 0.78, mu 1, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   # phi 0.79, mu 1, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.79, models.linear_spring_contact.friction.mu: 1, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   # phi 0.78, mu 10, sigma~ 100 (kn 10000, tau 0.0002857)
-  - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: explicit, integrator.dt_max: 0.0002857, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 10000, models.linear_spring_contact.kt: 5000, integrator.springs: implicit, integrator.disp_max: 3.33e-4, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 30000, models.linear_spring_contact.kt: 15000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
   - {particles.area_fraction: 0.78, models.linear_spring_contact.friction.mu: 10, control.stress: 100, models.linear_spring_contact.kn: 100000, models.linear_spring_contact.kt: 50000, integrator.springs: implicit, integrator.reversal_floor: 1.0e-4}
