@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 
 from framework.box import LeesEdwardsBox
+from framework.checkpoint import Checkpoint, checkpointed_scene, read_checkpoint
+from framework.config import SceneConfig
 from framework.control import StressControl
 from framework.packing import random_packing
 from framework.simulation import Simulation
@@ -20,6 +22,31 @@ from models.lubrication import Lubrication
 from models.stokes_drag import StokesDrag
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+
+#: what a point's help says it may be given (:func:`checkpointed_point`)
+POINT_HELP = (
+    "a run or sweep-point folder with a checkpoint, or a sweep store's checkpoint file "
+    "(STORE/points/<id>.checkpoint.npz, STORE/in-progress/<id>.checkpoint.npz)"
+)
+
+
+def checkpointed_point(
+    path: str | Path, overrides: dict[str, Any] | None = None
+) -> tuple[str, SceneConfig, Checkpoint]:
+    """The name, scene (with dotted ``overrides``) and checkpoint of a point to continue.
+
+    ``path`` is a run or sweep-point folder (its latest intact checkpoint, named by the
+    folder) or a checkpoint file, such as the one a sweep store keeps of a jammed,
+    undecided or unfinished point (named by the file without ``.checkpoint.npz``), so
+    a fresh clone continues a stored point without its run folder. The scene is the
+    one the checkpoint was written by (its header).
+    """
+    path = Path(path)
+    checkpoint = read_checkpoint(path)
+    name = (
+        path.name if path.is_dir() else path.name.removesuffix(".npz").removesuffix(".checkpoint")
+    )
+    return name, checkpointed_scene(checkpoint, overrides), checkpoint
 
 
 def packed_state(n: int, area_fraction: float, seed: int = 1) -> State:

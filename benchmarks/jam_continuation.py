@@ -19,14 +19,13 @@ import time
 
 import numpy as np
 
-from framework.checkpoint import read_checkpoint
-from framework.config import load_scene
+from benchmarks.common import POINT_HELP, checkpointed_point
 from workflows.build import build_simulation
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
+    parser.add_argument("point", help=POINT_HELP)
     parser.add_argument("--springs", choices=["explicit", "implicit"], default="explicit")
     parser.add_argument("--steps", type=int, default=100_000)
     args = parser.parse_args()
@@ -34,9 +33,9 @@ def main() -> None:
         "integrator.springs": args.springs, "observers": [], "run.jam_viscosity": None,
         "run.checkpoints": False,
     }  # fmt: skip
-    scene = load_scene(f"{args.folder}/scene.yaml", overrides)
+    _, scene, checkpoint = checkpointed_point(args.point, overrides)
     sim = build_simulation(scene)
-    sim.load_state_dict(read_checkpoint(args.folder).arrays)
+    sim.load_state_dict(checkpoint.arrays)
     if args.springs == "explicit":
         sim.set_spring_step(0.0)  # the checkpoint planned an implicit step
     stress = scene.control.stress

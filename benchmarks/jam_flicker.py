@@ -41,8 +41,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from framework.checkpoint import read_checkpoint
-from framework.config import load_scene
+from benchmarks.common import POINT_HELP, checkpointed_point
 from framework.jamming import StandstillDetector
 from framework.state import NOT_FRICTIONAL, State
 from workflows.build import build_simulation, jam_criterion
@@ -65,7 +64,7 @@ def frictional_view(state: State) -> SimpleNamespace:
 def main() -> None:
     """Continue the checkpoint and print what restarted the standstill windows."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
+    parser.add_argument("point", help=POINT_HELP)
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--frictional", action="store_true",
                         help="also judge with the frictional contacts only")  # fmt: skip
@@ -77,12 +76,12 @@ def main() -> None:
     overrides = {"observers": [], "run.checkpoints": False}
     if args.reversal_floor is not None:
         overrides["integrator.reversal_floor"] = args.reversal_floor
-    scene = load_scene(f"{args.folder}/scene.yaml", overrides)
+    point_id, scene, checkpoint = checkpointed_point(args.point, overrides)
     criterion = jam_criterion(scene)
     if criterion is None or not hasattr(criterion, "window"):
-        raise SystemExit(f"{args.folder}: the scene has no standstill test (run.jam_test)")
+        raise SystemExit(f"{args.point}: the scene has no standstill test (run.jam_test)")
     sim = build_simulation(scene)
-    sim.load_state_dict(read_checkpoint(args.folder).arrays)
+    sim.load_state_dict(checkpoint.arrays)
     detector = StandstillDetector(criterion, sim.state)  # type: ignore[arg-type]
     frictional = StandstillDetector(criterion, frictional_view(sim.state))  # type: ignore[arg-type]
     passed: int | None = None
@@ -127,7 +126,7 @@ def main() -> None:
     print(f"the standstill test (cycles up to {criterion.cycle} steps): {verdict}")
     if args.record is not None:
         record_verdict(args.record, {
-            "point_id": Path(args.folder).name, "strain_from": f"{strain0:.9g}",
+            "point_id": point_id, "strain_from": f"{strain0:.9g}",
             "time_from": f"{time0:.9g}", "steps": args.steps,
             "strain_change": f"{sim.state.strain - strain0:.3g}",
             "time_change": f"{sim.state.time - time0:.6g}",

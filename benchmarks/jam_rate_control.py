@@ -33,24 +33,25 @@ import time
 from pathlib import Path
 from typing import Any
 
-from framework.checkpoint import read_checkpoint
-from framework.config import load_scene
+from benchmarks.common import POINT_HELP, checkpointed_point
 from workflows.build import build_simulation
 
 #: the strains (fractions of --strain) at which the stress is reported
 REPORTED_FRACTIONS = (0.0, 0.1, 0.25, 0.5, 1.0)
 
 
-def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, Any]:
-    """Shear the checkpointed configuration of ``folder`` at ``rate`` with kn, kt x ``factor``.
+def shear(point: Path, rate: float, strain: float, factor: float) -> dict[str, Any]:
+    """Shear the checkpointed configuration of ``point`` at ``rate`` with kn, kt x ``factor``.
+
+    ``point`` is a point folder or a stored checkpoint (:func:`checkpointed_point`).
 
     Returns the stress sigma~_xy [sigma0] at :data:`REPORTED_FRACTIONS` of ``strain``,
     the largest overlap [a] at the end, the steps and the CPU seconds.
     """
-    scene0 = load_scene(folder / "scene.yaml")
+    _, scene0, _ = checkpointed_point(point)
     contact = next(m for m in scene0.models if m.type == "linear_spring_contact")
     if contact.kt is None:
-        raise SystemExit(f"{folder}: the contact model has no kt to scale (frictionless)")
+        raise SystemExit(f"{point}: the contact model has no kt to scale (frictionless)")
     overrides = {
         "control": {"type": "rate", "shear_rate": rate},
         "models.linear_spring_contact.kn": contact.kn * factor,
@@ -58,8 +59,8 @@ def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, 
         "observers": [], "run.checkpoints": False, "run.jam_viscosity": None,
         "run.jam_test": "viscosity", "run.budget_cpu_minutes": None,
     }  # fmt: skip
-    sim = build_simulation(load_scene(folder / "scene.yaml", overrides))
-    checkpoint = read_checkpoint(folder)
+    name, scene, checkpoint = checkpointed_point(point, overrides)
+    sim = build_simulation(scene)
     sim.load_state_dict(checkpoint.arrays)
     start, cpu = sim.state.strain, time.process_time()
     stresses = []
@@ -68,7 +69,7 @@ def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, 
             sim.run(until_strain=start + fraction * strain, handle_signals=False)
         stresses.append(sim.viscosity() * sim.motion().shear_rate)
     return {
-        "point": folder.name, "factor": factor, "rate": rate, "strain": strain,
+        "point": name, "factor": factor, "rate": rate, "strain": strain,
         "status_before": checkpoint.header.get("status"), "from_strain": start,
         "imposed_stress": getattr(scene0.control, "stress", float("nan")),
         **{f"sigma_xy_at_{f:g}": s for f, s in zip(REPORTED_FRACTIONS, stresses, strict=True)},
@@ -80,14 +81,14 @@ def shear(folder: Path, rate: float, strain: float, factor: float) -> dict[str, 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folders", nargs="+", type=Path, help="point folders with a checkpoint")
+    parser.add_argument("points", nargs="+", type=Path, help=POINT_HELP)
     parser.add_argument("--rate", type=float, default=1e-4, help="imposed shear rate [gd0]")
     parser.add_argument("--strain", type=float, default=0.01, help="strain to shear by")
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 3.0])
     parser.add_argument("--csv", type=Path, help="append the rows to this CSV file")
     args = parser.parse_args()
-    for folder in args.folders:
-        rows = [shear(folder, args.rate, args.strain, f) for f in args.factors]
+    for point in args.points:
+        rows = [shear(point, args.rate, args.strain, f) for f in args.factors]
         end = f"sigma_xy_at_{REPORTED_FRACTIONS[-1]:g}"
         for row in rows:
             row["ratio_to_first"] = row[end] / rows[0][end]

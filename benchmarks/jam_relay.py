@@ -21,8 +21,7 @@ import argparse
 
 import numpy as np
 
-from framework.checkpoint import read_checkpoint
-from framework.config import load_scene
+from benchmarks.common import POINT_HELP, checkpointed_point
 from framework.simulation import Simulation
 from workflows.build import build_simulation
 
@@ -39,14 +38,14 @@ def speeds(sim: Simulation) -> np.ndarray:
 def main() -> None:
     """Continue the checkpoint at each fixed step and print how the swing develops."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
+    parser.add_argument("point", help=POINT_HELP)
     parser.add_argument("--dt", type=float, nargs="+", required=True, help="fixed steps [1/gd0]")
     parser.add_argument("--steps", type=int, default=300)
     args = parser.parse_args()
-    checkpoint = read_checkpoint(args.folder)
     for dt in args.dt:
         overrides = {"observers": [], "run.checkpoints": False, "integrator.fixed_dt": dt}
-        sim = build_simulation(load_scene(f"{args.folder}/scene.yaml", overrides))
+        _, scene, checkpoint = checkpointed_point(args.point, overrides)
+        sim = build_simulation(scene)
         sim.load_state_dict(checkpoint.arrays)
         first = speeds(sim)
         swinging = int(np.argmax(first))

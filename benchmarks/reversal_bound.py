@@ -22,8 +22,7 @@ import time
 
 import numpy as np
 
-from framework.checkpoint import read_checkpoint
-from framework.config import load_scene
+from benchmarks.common import POINT_HELP, checkpointed_point
 from workflows.build import build_simulation
 
 
@@ -35,17 +34,16 @@ def floor_value(text: str) -> float | None:
 def main() -> None:
     """Continue the checkpoint under each floor and print the cost table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", help="a run or sweep-point folder with a checkpoint")
+    parser.add_argument("point", help=POINT_HELP)
     parser.add_argument("--strain", type=float, default=0.1, help="strain to continue by")
     parser.add_argument("--floor", type=floor_value, nargs="+", default=[None, 1e-4])
     parser.add_argument("--max-steps", type=int, default=100_000)
     args = parser.parse_args()
-    checkpoint = read_checkpoint(args.folder)
     print("| floor [a] | steps | CPU s | steps per strain | eta_r | median dt | set by |")
     print("|---|---|---|---|---|---|---|")
     for floor in args.floor:
         overrides = {"observers": [], "run.checkpoints": False, "integrator.reversal_floor": floor}
-        scene = load_scene(f"{args.folder}/scene.yaml", overrides)
+        _, scene, checkpoint = checkpointed_point(args.point, overrides)
         sim = build_simulation(scene)
         sim.load_state_dict(checkpoint.arrays)
         strain0, time0 = sim.state.strain, sim.state.time

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from framework.config import SceneConfig, dump_scene, parse_scene, scene_identity
+from framework.config import SceneConfig, dump_scene, parse_overridden_scene, scene_identity
 from framework.errors import ConfigError, LoopdemWarning
 from framework.json_data import LosslessEncoder
 from framework.scene_hash import checkpoint_hash
@@ -310,9 +310,15 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
 END_KEYS = ("run.strain",)
 
 
-def checkpointed_scene(checkpoint: Checkpoint) -> SceneConfig:
-    """The resolved scene a checkpoint was written by (its header's ``scene``)."""
-    return parse_scene(yaml.safe_load(checkpoint.header["scene"]), str(checkpoint.path))
+def checkpointed_scene(
+    checkpoint: Checkpoint, overrides: dict[str, Any] | None = None
+) -> SceneConfig:
+    """The resolved scene a checkpoint was written by (its header's ``scene``).
+
+    ``overrides`` are dotted keys to replace, as :func:`framework.config.load_scene`'s.
+    """
+    data = yaml.safe_load(checkpoint.header["scene"])
+    return parse_overridden_scene(data, str(checkpoint.path), overrides)
 
 
 def scene_differences(

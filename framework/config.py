@@ -570,6 +570,26 @@ def load_scene(
     """
     path = Path(path)
     data = read_yaml_file(path, "scene")
+    if isinstance(data, dict):
+        particles = data.get("particles")
+        if isinstance(particles, dict) and particles.get("file"):
+            file = Path(str(particles["file"]))
+            if not file.is_absolute():
+                particles["file"] = str(path.parent / file)
+    return parse_overridden_scene(data, str(path), overrides, labels)
+
+
+def parse_overridden_scene(
+    data: Any,
+    source: str,
+    overrides: dict[str, Any] | None = None,
+    labels: dict[str, str] | None = None,
+) -> SceneConfig:
+    """:func:`parse_scene` of ``data`` (a mapping, changed in place) with dotted overrides.
+
+    ``overrides`` and ``labels`` are those of :func:`load_scene`; a problem with an
+    override's value names its label, ``source`` the rest.
+    """
     blamed: dict[str, str] = {}
     if isinstance(data, dict):
         for key, value in (overrides or {}).items():
@@ -578,14 +598,9 @@ def load_scene(
             try:
                 set_key(data, key, value)
             except ConfigError as error:
-                raise ConfigError(f"{path}: override {error}") from None
+                raise ConfigError(f"{source}: override {error}") from None
             blamed[index_path(data, key)] = label
-        particles = data.get("particles")
-        if isinstance(particles, dict) and particles.get("file"):
-            file = Path(str(particles["file"]))
-            if not file.is_absolute():
-                particles["file"] = str(path.parent / file)
-    return parse_scene(data, str(path), blamed)
+    return parse_scene(data, source, blamed)
 
 
 def dump_scene(scene: SceneConfig) -> str:
