@@ -239,7 +239,9 @@ def write_table(
     Parameters
     ----------
     rows : sequence of mapping
-        Rows; missing entries become nulls (empty in the CSV).
+        Rows. A missing entry of a float column becomes NaN (``nan`` in the CSV, as
+        the averages of a point without that series); of any other column, a null
+        (empty in the CSV).
     out_dir : str or Path
         Folder of the tables.
     parquet : bool
