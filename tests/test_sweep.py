@@ -336,20 +336,26 @@ REQUIRED_COLUMNS = [
 
 def test_points_start_in_the_order_of_the_sweep_file(tmp_path, client, monkeypatch):
     # a sweep file lists its decisive points first (configs/sweeps/jamming-line.yaml):
-    # each point is submitted with a priority that falls along the file, so the
-    # scheduler starts them in that order whatever it queues
-    priorities = []
+    # the driver hands Dask a point only when a worker thread is free, so no point
+    # waits in a busy worker's queue while a later one starts on a free worker
+    submitted: list[tuple[float, int]] = []
+    futures = []
     submit = client.submit
+    threads = sum(client.nthreads().values())
 
-    def recording(*args, **kwargs):
-        priorities.append(kwargs["priority"])
-        return submit(*args, **kwargs)
+    def recording(function, task, **kwargs):
+        busy = sum(not future.done() for future in futures)
+        submitted.append((task.values["control.stress"], busy))
+        futures.append(submit(function, task, **kwargs))
+        return futures[-1]
 
     monkeypatch.setattr(client, "submit", recording)
-    sweep = tiny_sweep(grid={"control.stress": [30.0, 3.0, 10.0]})
+    stresses = [30.0, 3.0, 10.0, 1.0, 0.3]
+    sweep = tiny_sweep(grid={"control.stress": stresses})
     result = run_sweep(sweep, tmp_path / "out", client=client, progress=False)
-    assert len(result.completed) == 3
-    assert priorities == [3, 2, 1]
+    assert len(result.completed) == len(stresses)
+    assert [stress for stress, _ in submitted] == stresses
+    assert threads == 2 and all(busy < threads for _, busy in submitted)
 
 
 def test_two_point_sweep_end_to_end_then_resume(tmp_path, client, cluster):

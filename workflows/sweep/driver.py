@@ -458,11 +458,20 @@ def _run_pending(
     cancel = Event(f"{topic}-cancel", client=dask_client)
     display = _Progress(pending, len(pending), interval, stream)
     futures: dict[Future, SweepPoint] = {}
-    finished = False
-    try:
-        if stream is not None:
-            dask_client.subscribe_topic(topic, display.event)
-        for order, point in enumerate(pending):
+    waiting: set[Future] = set()
+    queue = list(pending)  # the file's order is the order they start in
+
+    def submit_next() -> None:
+        """Hand the next points to Dask while a worker thread is free (at least one).
+
+        Submitting only what can start keeps every queued point on the driver, so the
+        first free thread of any worker takes the next point of the file; Dask would
+        otherwise spread all tasks over the workers' own queues at once, and a point
+        queued behind a long one would start after later points.
+        """
+        slots = max(1, sum(dask_client.nthreads().values()))
+        while queue and len(waiting) < slots:
+            point = queue.pop(0)
             task = PointTask(
                 point_id=point.id,
                 label=point.label,
@@ -476,15 +485,17 @@ def _run_pending(
                 cancel_event=cancel.name,
                 store=None if sweep.store is None else str(sweep.store),
             )
-            future = dask_client.submit(  # the file's order is the order they start in
-                run_point,
-                task,
-                key=f"loopdem-{point.id}-{time.time_ns()}",
-                pure=False,
-                priority=len(pending) - order,
+            future = dask_client.submit(
+                run_point, task, key=f"loopdem-{point.id}-{time.time_ns()}", pure=False
             )
             futures[future] = point
-        waiting = set(futures)
+            waiting.add(future)
+
+    finished = False
+    try:
+        if stream is not None:
+            dask_client.subscribe_topic(topic, display.event)
+        submit_next()
         while waiting:
             try:
                 wait(list(waiting), timeout=min(interval, 5.0), return_when="FIRST_COMPLETED")
@@ -521,6 +532,7 @@ def _run_pending(
                 display.point_finished(point, outcome)
             if done:
                 on_row()
+            submit_next()
             display.status()
         finished = True
     finally:
