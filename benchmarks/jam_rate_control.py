@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import POINT_HELP, checkpointed_point
+from framework.checkpoint import checkpointed_scene
 from workflows.build import build_simulation
 
 #: the strains (fractions of --strain) at which the stress is reported
@@ -48,7 +49,7 @@ def shear(point: Path, rate: float, strain: float, factor: float) -> dict[str, A
     Returns the stress sigma~_xy [sigma0] at :data:`REPORTED_FRACTIONS` of ``strain``,
     the largest overlap [a] at the end, the steps and the CPU seconds.
     """
-    _, scene0, _ = checkpointed_point(point)
+    name, scene0, checkpoint = checkpointed_point(point)
     contact = next(m for m in scene0.models if m.type == "linear_spring_contact")
     if contact.kt is None:
         raise SystemExit(f"{point}: the contact model has no kt to scale (frictionless)")
@@ -59,8 +60,7 @@ def shear(point: Path, rate: float, strain: float, factor: float) -> dict[str, A
         "observers": [], "run.checkpoints": False, "run.jam_viscosity": None,
         "run.jam_test": "viscosity", "run.budget_cpu_minutes": None,
     }  # fmt: skip
-    name, scene, checkpoint = checkpointed_point(point, overrides)
-    sim = build_simulation(scene)
+    sim = build_simulation(checkpointed_scene(checkpoint, overrides))
     sim.load_state_dict(checkpoint.arrays)
     start, cpu = sim.state.strain, time.process_time()
     stresses = []

@@ -22,6 +22,7 @@ import argparse
 import numpy as np
 
 from benchmarks.common import POINT_HELP, checkpointed_point
+from framework.checkpoint import checkpointed_scene
 from framework.simulation import Simulation
 from workflows.build import build_simulation
 
@@ -42,10 +43,10 @@ def main() -> None:
     parser.add_argument("--dt", type=float, nargs="+", required=True, help="fixed steps [1/gd0]")
     parser.add_argument("--steps", type=int, default=300)
     args = parser.parse_args()
+    _, _, checkpoint = checkpointed_point(args.point)
     for dt in args.dt:
         overrides = {"observers": [], "run.checkpoints": False, "integrator.fixed_dt": dt}
-        _, scene, checkpoint = checkpointed_point(args.point, overrides)
-        sim = build_simulation(scene)
+        sim = build_simulation(checkpointed_scene(checkpoint, overrides))
         sim.load_state_dict(checkpoint.arrays)
         first = speeds(sim)
         swinging = int(np.argmax(first))

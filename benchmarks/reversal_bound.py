@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from benchmarks.common import POINT_HELP, checkpointed_point
+from framework.checkpoint import checkpointed_scene
 from workflows.build import build_simulation
 
 
@@ -39,11 +40,12 @@ def main() -> None:
     parser.add_argument("--floor", type=floor_value, nargs="+", default=[None, 1e-4])
     parser.add_argument("--max-steps", type=int, default=100_000)
     args = parser.parse_args()
+    _, _, checkpoint = checkpointed_point(args.point)
     print("| floor [a] | steps | CPU s | steps per strain | eta_r | median dt | set by |")
     print("|---|---|---|---|---|---|---|")
     for floor in args.floor:
         overrides = {"observers": [], "run.checkpoints": False, "integrator.reversal_floor": floor}
-        _, scene, checkpoint = checkpointed_point(args.point, overrides)
+        scene = checkpointed_scene(checkpoint, overrides)
         sim = build_simulation(scene)
         sim.load_state_dict(checkpoint.arrays)
         strain0, time0 = sim.state.strain, sim.state.time

@@ -28,7 +28,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from framework.config import SceneConfig, dump_scene, parse_overridden_scene, scene_identity
+from framework.config import (
+    SceneConfig,
+    apply_overrides,
+    dump_scene,
+    parse_scene,
+    scene_identity,
+)
 from framework.errors import ConfigError, LoopdemWarning
 from framework.json_data import LosslessEncoder
 from framework.scene_hash import checkpoint_hash
@@ -317,8 +323,8 @@ def checkpointed_scene(
 
     ``overrides`` are dotted keys to replace, as :func:`framework.config.load_scene`'s.
     """
-    data = yaml.safe_load(checkpoint.header["scene"])
-    return parse_overridden_scene(data, str(checkpoint.path), overrides)
+    data, source = yaml.safe_load(checkpoint.header["scene"]), str(checkpoint.path)
+    return parse_scene(data, source, apply_overrides(data, source, overrides))
 
 
 def scene_differences(

@@ -570,25 +570,27 @@ def load_scene(
     """
     path = Path(path)
     data = read_yaml_file(path, "scene")
+    blamed = apply_overrides(data, str(path), overrides, labels)
     if isinstance(data, dict):
         particles = data.get("particles")
         if isinstance(particles, dict) and particles.get("file"):
             file = Path(str(particles["file"]))
             if not file.is_absolute():
                 particles["file"] = str(path.parent / file)
-    return parse_overridden_scene(data, str(path), overrides, labels)
+    return parse_scene(data, str(path), blamed)
 
 
-def parse_overridden_scene(
+def apply_overrides(
     data: Any,
     source: str,
     overrides: dict[str, Any] | None = None,
     labels: dict[str, str] | None = None,
-) -> SceneConfig:
-    """:func:`parse_scene` of ``data`` (a mapping, changed in place) with dotted overrides.
+) -> dict[str, str]:
+    """Set the dotted ``overrides`` in ``data`` (a scene mapping, changed in place).
 
-    ``overrides`` and ``labels`` are those of :func:`load_scene`; a problem with an
-    override's value names its label, ``source`` the rest.
+    ``overrides`` and ``labels`` are those of :func:`load_scene`; ``source`` names
+    where ``data`` came from in an error. Returns the label of each overridden path,
+    for :func:`parse_scene` to name an override's bad value by it.
     """
     blamed: dict[str, str] = {}
     if isinstance(data, dict):
@@ -600,7 +602,7 @@ def parse_overridden_scene(
             except ConfigError as error:
                 raise ConfigError(f"{source}: override {error}") from None
             blamed[index_path(data, key)] = label
-    return parse_scene(data, source, blamed)
+    return blamed
 
 
 def dump_scene(scene: SceneConfig) -> str:
